@@ -1,0 +1,109 @@
+"""Annotated figures of a repose measurement: model piles drawn from their disks, and
+photos with the profile, the band and the fitted lines drawn on them."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import EllipseCollection  # noqa: E402
+
+from labkit.fileio import save_figure  # noqa: E402
+from labkit.repose.result import ReposeResult  # noqa: E402
+
+__all__ = ["plot_model_pile", "plot_photo", "draw_measurement"]
+
+
+def _line_points(fit, y_lo, y_hi):
+    """End points of a fitted line between two heights (x from y)."""
+    ys = np.array([y_lo, y_hi])
+    return (ys - fit.intercept) / fit.slope, ys
+
+
+def draw_measurement(ax, res: ReposeResult, to_plot=None, scale: float = 1.0) -> None:
+    """Draw profile, band, fitted lines and labels of ``res`` on ``ax``.
+
+    ``to_plot(x, y) -> (X, Y)`` maps the result's coordinates to the axes' (default: the
+    identity times ``scale``).
+    """
+    if to_plot is None:
+        def to_plot(x, y):
+            return np.asarray(x) * scale, np.asarray(y) * scale
+    px, py = to_plot(res.profile_x, res.profile_y)
+    ax.plot(px, py, "-", color="tab:cyan", lw=1.0, label="surface profile")
+    for yb in res.band_y:
+        bx, by = to_plot([res.toe_left_x, res.toe_right_x], [yb, yb])
+        ax.plot(bx, by, ":", color="tab:orange", lw=1.0)
+    bx, by = to_plot([res.toe_left_x, res.toe_right_x], [res.base_y, res.base_y])
+    ax.plot(bx, by, "-", color="tab:green", lw=1.0, label="base")
+    for fit, name, deg, se in ((res.left_fit, "left", res.left_deg, res.left_se_deg),
+                               (res.right_fit, "right", res.right_deg, res.right_se_deg)):
+        lx, ly = _line_points(fit, res.base_y, res.apex_y)
+        X, Y = to_plot(lx, ly)
+        ax.plot(X, Y, "--", color="red", lw=0.8)
+        lx, ly = _line_points(fit, res.band_y[0], res.band_y[1])
+        X, Y = to_plot(lx, ly)
+        ax.plot(X, Y, "-", color="red", lw=2.0)
+        ax.annotate(f"{name} {deg:.1f}\u00b0 \u00b1 {se:.2f}", (X.mean(), Y.mean()),
+                    color="red", fontsize=8, ha="right" if name == "left" else "left",
+                    xytext=(-8 if name == "left" else 8, 0), textcoords="offset points")
+    ax.set_title(f"{res.source}: mean {res.mean_deg:.2f}\u00b0, diff "
+                 f"{res.left_right_diff_deg:.2f}\u00b0, atan(2H/D) {res.cross_check_deg:.1f}\u00b0",
+                 fontsize=9)
+
+
+def plot_model_pile(x, y, r, result: ReposeResult, path, *, dpi: int = 150):
+    """Draw a model pile's disks with its measurement and save it as PNG.
+
+    Parameters
+    ----------
+    x, y, r : array_like
+        Particle centres and radii, metres (as given to
+        :func:`labkit.repose.measure_model_pile`).
+    result : ReposeResult
+        The measurement of that pile (lengths in metres).
+    path : str or Path
+        PNG file to write (atomically).
+
+    Returns
+    -------
+    Path
+        The file written. The plot is in mm; particles left out of the pile are grey.
+    """
+    from labkit.repose.model import pile_particles
+
+    x, y, r = (np.asarray(v, dtype=float) for v in (x, y, r))
+    mm = 1e3
+    mask = pile_particles(x, y, r, contact_tol=result.inputs.get("contact_tol"))
+    fig, ax = plt.subplots(figsize=(9, 4))
+    for sel, colour in ((mask, "#c8a165"), (~mask, "#9a9a9a")):
+        if sel.any():
+            d = 2 * r[sel] * mm
+            ax.add_collection(EllipseCollection(
+                d, d, np.zeros(d.size), units="xy", offsets=np.column_stack(
+                    [x[sel] * mm, y[sel] * mm]), offset_transform=ax.transData,
+                facecolors=colour, edgecolors="#6b5330", linewidths=0.2))
+    draw_measurement(ax, result, scale=mm)
+    ax.set_xlim((x - r).min() * mm, (x + r).max() * mm)
+    ax.set_ylim(result.base_y * mm - 0.05 * result.height * mm,
+                max((y + r).max(), result.apex_y + 0.1 * result.height) * mm)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    return save_figure(fig, path, dpi=dpi)
+
+
+def plot_photo(image, result: ReposeResult, frame, path, *, dpi: int = 100):
+    """Save ``image`` (RGB array) annotated with ``result`` (measured in pixels in the
+    levelled frame ``frame``, a :class:`labkit.repose.baseline.Baseline`)."""
+    h, w = image.shape[:2]
+    fig, ax = plt.subplots(figsize=(w / dpi, h / dpi), dpi=dpi)
+    ax.imshow(image)
+    draw_measurement(ax, result, to_plot=frame.to_image)
+    ax.set_xlim(0, w)
+    ax.set_ylim(h, 0)
+    ax.set_axis_off()
+    return save_figure(fig, path, dpi=dpi)
