@@ -1,0 +1,194 @@
+"""Corner circles and Wadell roundness of a closed outline.
+
+The method follows the computational geometry of Zheng & Hryciw (2015): find the convex
+corners of the smoothed outline and fit a circle to each; R = mean corner radius /
+inscribed radius. It differs where that method is known to be weak:
+
+* the outline is a closed curve smoothed along its arc length (no seam, no polar
+  r(theta) assumption);
+* every tolerance is relative to the grain's inscribed radius, with a floor of a small
+  fraction of a pixel for the image noise, so R does not change with resolution;
+* a corner's extent is found by growing its arc from the curvature peak, on each side
+  independently, while the points stay within a tolerance of one circle (so a corner
+  that is a whole half circle, as at a stadium's end, is found whole, and a corner is not
+  merged with the straight sides next to it);
+* a corner circle may reach, and is capped at, the inscribed radius (a disc gives R = 1).
+
+Constants below are the method's only parameters; they are relative to r_inscribed.
+
+References
+----------
+.. [1] Zheng, J. & Hryciw, R. D. (2015). Traditional soil particle sphericity, roundness and
+   surface roughness by computational geometry. Geotechnique 65(6), 494-506.
+   doi:10.1680/geot.14.P.192
+.. [2] Wadell, H. (1932). Volume, shape, and roundness of rock particles. J. Geol. 40(5),
+   443-451. doi:10.1086/623964
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from labkit.shape.contour import curvature_closed
+from labkit.shape.geometry import fit_circle
+
+__all__ = ["Corner", "corner_circles", "roundness_from_corners",
+           "CURVATURE_SMOOTHING", "CORNER_CURVATURE", "FIT_TOLERANCE", "FIT_TOLERANCE_PX",
+           "CORNER_MAX_RADIUS"]
+
+#: Gaussian smoothing (std. dev. along the outline) of the curve used to *find* corners,
+#: as a fraction of r_inscribed.
+CURVATURE_SMOOTHING = 0.05
+#: A corner is a convex stretch whose smoothed curvature exceeds this many 1/r_inscribed
+#: (Wadell: corners are sharper than the inscribed circle; a stadium's end is exactly 1).
+CORNER_CURVATURE = 0.75
+#: Largest distance of a corner's points from its circle, fraction of r_inscribed ...
+FIT_TOLERANCE = 0.0025
+#: ... but not below this many pixels (the noise of a sub-pixel contour).
+FIT_TOLERANCE_PX = 0.12
+#: A fitted circle larger than this many r_inscribed is not a corner; between 1 and this
+#: it counts as r_inscribed (Wadell caps corner radii at the inscribed radius).
+CORNER_MAX_RADIUS = 1.08
+#: A corner's arc starts this long on each side of its curvature peak (fraction of r_in).
+MIN_HALF_ARC = 0.04
+
+
+@dataclass(frozen=True)
+class Corner:
+    """One corner circle: centre (x, y), radius r, and the outline indices it spans."""
+
+    x: float
+    y: float
+    r: float
+    start: int
+    stop: int
+    excluded: bool = False
+
+
+def _take(xy, lo, hi):
+    n = len(xy)
+    idx = np.arange(lo, hi + 1) % n
+    return xy[idx]
+
+
+def _max_residual(pts):
+    c = fit_circle(pts, iterations=4)
+    d = np.hypot(pts[:, 0] - c.x, pts[:, 1] - c.y)
+    return float(np.abs(d - c.r).max()), c
+
+
+def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
+                   noise: float | None = None) -> list[Corner]:
+    """Corner circles of an equally spaced, lightly smoothed closed outline.
+
+    Parameters
+    ----------
+    xy : (N, 2) array
+        Counter-clockwise outline, points ``ds`` apart.
+    ds : float
+        Spacing of the points (outline units).
+    r_in : float
+        Inscribed radius (outline units).
+    cut : (N,) bool array, optional
+        Points on or next to an artificial cut (a watershed split between touching grains);
+        corners touching them are returned with ``excluded=True``.
+    noise : float, optional
+        Noise of the outline in its units (pixels): the floor of the fit tolerance
+        (default :data:`FIT_TOLERANCE_PX`).
+
+    Returns
+    -------
+    list of Corner
+        In order along the outline.
+    """
+    n = len(xy)
+    kap = curvature_closed(xy, CURVATURE_SMOOTHING * r_in / ds, ds)
+    thr = CORNER_CURVATURE / r_in
+    left, right = np.roll(kap, 1), np.roll(kap, -1)
+    cand = np.nonzero((kap > thr) & (kap >= left) & (kap > right))[0]
+    cand = cand[np.argsort(-kap[cand])]
+    tol = max(FIT_TOLERANCE * r_in, FIT_TOLERANCE_PX if noise is None else noise)
+    taken = np.zeros(n, bool)
+    m0 = max(int(np.ceil(MIN_HALF_ARC * r_in / ds)), 2)
+    corners = []
+    for c in cand:
+        if taken[c]:
+            continue
+        lo, hi = c - m0, c + m0
+        # do not start inside another corner
+        while taken[lo % n] and lo < c:
+            lo += 1
+        while taken[hi % n] and hi > c:
+            hi -= 1
+        if hi - lo < 4:
+            continue
+        res, circ = _max_residual(_take(xy, lo, hi))
+        step_l = step_r = max((hi - lo) // 4, 1)
+        grow_l = grow_r = True
+        while grow_l or grow_r:
+            if hi - lo + 1 >= n:
+                break
+            if grow_l:
+                new = lo - step_l
+                ok = new > hi - n and not taken[np.arange(new, lo) % n].any()
+                if ok:
+                    r2, c2 = _max_residual(_take(xy, new, hi))
+                    ok = r2 <= tol
+                if ok:
+                    lo, circ = new, c2
+                    step_l = max((hi - lo) // 6, 1)
+                elif step_l > 1:
+                    step_l //= 2
+                else:
+                    grow_l = False
+            if grow_r:
+                new = hi + step_r
+                ok = new < lo + n and not taken[np.arange(hi + 1, new + 1) % n].any()
+                if ok:
+                    r2, c2 = _max_residual(_take(xy, lo, new))
+                    ok = r2 <= tol
+                if ok:
+                    hi, circ = new, c2
+                    step_r = max((hi - lo) // 6, 1)
+                elif step_r > 1:
+                    step_r //= 2
+                else:
+                    grow_r = False
+        if circ.r > CORNER_MAX_RADIUS * r_in:
+            continue
+        # the circle must lie on the inner side of the outline (a convex corner)
+        mid = xy[c]
+        nrm = np.array([-(xy[(c + 1) % n, 1] - xy[c - 1, 1]), xy[(c + 1) % n, 0] - xy[c - 1, 0]])
+        if np.dot([circ.x - mid[0], circ.y - mid[1]], nrm) <= 0:
+            continue
+        idx = np.arange(lo, hi + 1) % n
+        taken[idx] = True
+        excluded = False
+        if cut is not None:
+            margin = max(m0, 2)
+            near = np.arange(lo - margin, hi + margin + 1) % n
+            excluded = bool(cut[near].any())
+        corners.append(Corner(circ.x, circ.y, min(circ.r, r_in), int(lo % n), int(hi % n),
+                              excluded))
+    corners.sort(key=lambda k: k.start)
+    return corners
+
+
+def roundness_from_corners(corners: list[Corner], r_in: float) -> float:
+    """Wadell roundness: mean radius of the (not excluded) corner circles / r_inscribed,
+    each radius capped at r_inscribed, so 0 < R <= 1.
+
+    With no corner at all (possible only for a nearly circular outline whose curvature
+    never exceeds the threshold) R = 1.
+
+    Examples
+    --------
+    >>> roundness_from_corners([Corner(0, 0, 2.0, 0, 1), Corner(0, 0, 4.0, 2, 3)], 10.0)
+    0.3
+    """
+    rs = [min(k.r, r_in) for k in corners if not k.excluded]
+    if not rs:
+        return float("nan") if corners else 1.0
+    return float(np.mean(rs) / r_in)

@@ -1,0 +1,377 @@
+"""Plane geometry of a grain outline: inscribed and enclosing circles, circle fits, polygon
+measures and the corner circles of Wadell's roundness.
+
+All functions take a closed polygon as an ``(N, 2)`` array of ``(x, y)`` vertices in a
+right-handed frame (x right, y up), counter-clockwise, without a repeated last point. Units are
+whatever the caller uses (pixels inside the pipeline); every tolerance is given relative to the
+grain (its inscribed radius), so results do not change with resolution.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+__all__ = [
+    "Circle",
+    "polygon_area",
+    "polygon_perimeter",
+    "polygon_centroid",
+    "point_segment_distance",
+    "minimum_enclosing_circle",
+    "largest_inscribed_circle",
+    "chebyshev_inradius",
+    "fit_circle",
+    "min_area_rectangle",
+    "convex_hull",
+]
+
+
+@dataclass(frozen=True)
+class Circle:
+    """A circle: centre ``(x, y)`` and radius ``r`` (same units as the outline)."""
+
+    x: float
+    y: float
+    r: float
+
+
+def polygon_area(xy: np.ndarray) -> float:
+    """Signed area by the shoelace formula (> 0 for counter-clockwise).
+
+    Examples
+    --------
+    >>> polygon_area(np.array([[0, 0], [2, 0], [2, 1], [0, 1]], float))
+    2.0
+    """
+    x, y = xy[:, 0], xy[:, 1]
+    return float(0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+
+def polygon_perimeter(xy: np.ndarray) -> float:
+    """Length of the closed polygon.
+
+    Examples
+    --------
+    >>> polygon_perimeter(np.array([[0, 0], [2, 0], [2, 1], [0, 1]], float))
+    6.0
+    """
+    d = np.diff(np.vstack([xy, xy[:1]]), axis=0)
+    return float(np.hypot(d[:, 0], d[:, 1]).sum())
+
+
+def polygon_centroid(xy: np.ndarray) -> tuple[float, float]:
+    """Area centroid ``(x, y)`` of a simple polygon.
+
+    Examples
+    --------
+    >>> polygon_centroid(np.array([[0, 0], [2, 0], [2, 1], [0, 1]], float))
+    (1.0, 0.5)
+    """
+    x, y = xy[:, 0], xy[:, 1]
+    xn, yn = np.roll(x, -1), np.roll(y, -1)
+    cross = x * yn - xn * y
+    a = 0.5 * cross.sum()
+    cx = ((x + xn) * cross).sum() / (6 * a)
+    cy = ((y + yn) * cross).sum() / (6 * a)
+    return float(cx), float(cy)
+
+
+def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance from each point ``p`` (M, 2) to the nearest of the segments ``a``-``b`` (K, 2).
+
+    Returns an array of M distances.
+    """
+    ab = b - a
+    L2 = np.maximum((ab * ab).sum(axis=1), 1e-300)
+    ap = p[:, None, :] - a[None, :, :]
+    t = np.clip((ap * ab[None]).sum(axis=2) / L2[None], 0.0, 1.0)
+    d = ap - t[..., None] * ab[None]
+    return np.sqrt((d * d).sum(axis=2).min(axis=1))
+
+
+def convex_hull(xy: np.ndarray) -> np.ndarray:
+    """Convex hull vertices, counter-clockwise (Andrew's monotone chain)."""
+    pts = np.unique(np.asarray(xy, float), axis=0)
+    if len(pts) <= 2:
+        return pts
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower, upper = [], []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    for p in pts[::-1]:
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def _circle2(a, b):
+    cx, cy = (a[0] + b[0]) / 2, (a[1] + b[1]) / 2
+    return cx, cy, np.hypot(a[0] - cx, a[1] - cy)
+
+
+def _circle3(a, b, c):
+    ax, ay = a
+    bx, by = b
+    cx, cy = c
+    d = 2 * (ax * (by - cy) + bx * (cy - ay) + cx * (ay - by))
+    if abs(d) < 1e-300:
+        # collinear: the circle on the two farthest points
+        cands = [_circle2(a, b), _circle2(a, c), _circle2(b, c)]
+        return max(cands, key=lambda t: t[2])
+    a2, b2, c2 = ax * ax + ay * ay, bx * bx + by * by, cx * cx + cy * cy
+    ux = (a2 * (by - cy) + b2 * (cy - ay) + c2 * (ay - by)) / d
+    uy = (a2 * (cx - bx) + b2 * (ax - cx) + c2 * (bx - ax)) / d
+    return ux, uy, np.hypot(ax - ux, ay - uy)
+
+
+def minimum_enclosing_circle(xy: np.ndarray, seed: int = 0) -> Circle:
+    """Smallest circle enclosing the polygon (exact; Welzl's algorithm, iterative form).
+
+    Runs on the convex hull's vertices in a seeded random order, so the result is
+    deterministic.
+
+    Notes
+    -----
+    The smallest enclosing circle of a polygon is that of its vertices, and of its convex
+    hull. Welzl (1991) gives expected linear time.
+
+    References
+    ----------
+    .. [1] Welzl, E. (1991). Smallest enclosing disks (balls and ellipsoids). LNCS 555, 359-370.
+       doi:10.1007/BFb0038202
+
+    Examples
+    --------
+    >>> c = minimum_enclosing_circle(np.array([[0, 0], [4, 0], [4, 2], [0, 2]], float))
+    >>> round(c.x, 6), round(c.y, 6), round(c.r, 6)   # half the diagonal sqrt(20)/2
+    (2.0, 1.0, 2.236068)
+    """
+    pts = convex_hull(xy)
+    if len(pts) == 1:
+        return Circle(float(pts[0, 0]), float(pts[0, 1]), 0.0)
+    rng = np.random.default_rng(seed)
+    pts = pts[rng.permutation(len(pts))].tolist()
+    eps = 1e-12
+    cx, cy, r = _circle2(pts[0], pts[1])
+    scale = 1.0 + eps
+
+    def out(p, cx, cy, r):
+        return np.hypot(p[0] - cx, p[1] - cy) > r * scale + eps
+
+    for i in range(2, len(pts)):
+        p = pts[i]
+        if not out(p, cx, cy, r):
+            continue
+        cx, cy, r = p[0], p[1], 0.0
+        for j in range(i):
+            q = pts[j]
+            if not out(q, cx, cy, r):
+                continue
+            cx, cy, r = _circle2(p, q)
+            for k in range(j):
+                s = pts[k]
+                if out(s, cx, cy, r):
+                    cx, cy, r = _circle3(p, q, s)
+    return Circle(float(cx), float(cy), float(r))
+
+
+def largest_inscribed_circle(xy: np.ndarray, seed_xy=None, tol: float | None = None) -> Circle:
+    """Largest circle inside the polygon, to sub-pixel accuracy.
+
+    A coarse seed (the maximum of a Euclidean distance transform of the rasterised polygon,
+    or ``seed_xy`` if given) is refined by a shrinking-pattern search on the exact distance
+    to the polygon's edges.
+
+    Parameters
+    ----------
+    xy : (N, 2) array
+        Closed polygon, counter-clockwise.
+    seed_xy : sequence of (x, y), optional
+        Starting centres (for instance distance-transform maxima of the grain's mask).
+    tol : float, optional
+        Final step of the search (default 1e-4 of the polygon's size).
+
+    Notes
+    -----
+    The centre maximises :math:`d(p) = \\min_k \\mathrm{dist}(p, e_k)` over points inside
+    the polygon; :math:`d` is 1-Lipschitz, so a pattern search whose step halves converges
+    to a local maximum, and the distance-transform seed lies within one raster cell of the
+    global one.
+
+    Examples
+    --------
+    >>> sq = np.array([[0, 0], [4, 0], [4, 2], [0, 2]], float)
+    >>> round(largest_inscribed_circle(sq).r, 6)
+    1.0
+    """
+    xy = np.asarray(xy, float)
+    a = xy
+    b = np.roll(xy, -1, axis=0)
+    span = float(np.ptp(xy, axis=0).max())
+    if tol is None:
+        tol = 1e-4 * span
+    if seed_xy is None:
+        seeds, cell = _raster_seeds(xy)
+    else:
+        seeds = np.atleast_2d(np.asarray(seed_xy, float))
+        cell = max(span / 200.0, 0.5)
+    best = None
+    for s in seeds:
+        c = _refine_inscribed(s, a, b, cell, tol)
+        if best is None or c.r > best.r:
+            best = c
+    return best
+
+
+def _raster_seeds(xy: np.ndarray, n_cells: int = 160, k: int = 3):
+    from skimage.draw import polygon as draw_polygon
+
+    lo = xy.min(axis=0)
+    span = float(np.ptp(xy, axis=0).max())
+    cell = span / n_cells
+    ij = (xy - lo) / cell + 2
+    shape = (int(np.ceil(ij[:, 1].max())) + 3, int(np.ceil(ij[:, 0].max())) + 3)
+    rr, cc = draw_polygon(ij[:, 1], ij[:, 0], shape)
+    mask = np.zeros(shape, bool)
+    mask[rr, cc] = True
+    edt = ndimage.distance_transform_edt(mask)
+    flat = np.argsort(edt.ravel())[::-1][: max(k * 8, 1)]
+    seeds = []
+    for f in flat:
+        r, c = divmod(int(f), shape[1])
+        p = np.array([c, r], float)
+        if all(np.hypot(*(p - q)) > 4 for q in seeds):
+            seeds.append(p)
+        if len(seeds) >= k:
+            break
+    seeds = np.array(seeds)
+    return (seeds - 2) * cell + lo, cell
+
+
+def _refine_inscribed(seed, a_all, b_all, step, tol) -> Circle:
+    p = np.asarray(seed, float)
+    offs = np.array([[dx, dy] for dx in (-1, 0, 1) for dy in (-1, 0, 1)], float)
+    h = step
+    while True:
+        best_d = point_segment_distance(p[None], a_all, b_all)[0]
+        # only edges that can be nearest while the centre moves a few steps matter
+        near = _segments_within(p, a_all, b_all, best_d + 8 * step + 1e-9)
+        a, b = a_all[near], b_all[near]
+        anchor = p.copy()
+        while h > tol:
+            cand = p[None] + h * offs
+            d = point_segment_distance(cand, a, b)
+            i = int(np.argmax(d))
+            if d[i] > best_d + 1e-15:
+                p, best_d = cand[i], d[i]
+                if np.hypot(*(p - anchor)) > 6 * step:
+                    break  # wandered far: re-select the edges near the new centre
+            else:
+                h *= 0.5
+        else:
+            return Circle(float(p[0]), float(p[1]), float(best_d))
+
+
+def _segments_within(p, a, b, reach):
+    ab = b - a
+    L2 = np.maximum((ab * ab).sum(axis=1), 1e-300)
+    ap = p[None] - a
+    t = np.clip((ap * ab).sum(axis=1) / L2, 0.0, 1.0)
+    dd = np.hypot(*(ap - t[:, None] * ab).T)
+    return dd <= reach
+
+
+def chebyshev_inradius(vertices: np.ndarray) -> Circle:
+    """Largest inscribed circle of a convex polygon, exact, by linear programming.
+
+    Maximise r subject to ``n_k . c + r <= n_k . v_k`` for every edge (outward unit normal
+    ``n_k``). Degenerate polygons (a point or a segment) give r = 0.
+
+    Examples
+    --------
+    >>> c = chebyshev_inradius(np.array([[0, 0], [4, 0], [4, 2], [0, 2]], float))
+    >>> round(c.r, 9)
+    1.0
+    """
+    from scipy.optimize import linprog
+
+    v = np.asarray(vertices, float)
+    if len(v) < 3 or abs(polygon_area(v)) < 1e-14 * max(np.ptp(v), 1.0) ** 2:
+        c = v.mean(axis=0)
+        return Circle(float(c[0]), float(c[1]), 0.0)
+    if polygon_area(v) < 0:
+        v = v[::-1]
+    e = np.roll(v, -1, axis=0) - v
+    n = np.column_stack([e[:, 1], -e[:, 0]])
+    n /= np.hypot(n[:, 0], n[:, 1])[:, None]
+    A = np.column_stack([n, np.ones(len(n))])
+    bvec = (n * v).sum(axis=1)
+    res = linprog([0, 0, -1], A_ub=A, b_ub=bvec, bounds=[(None, None)] * 2 + [(0, None)],
+                  method="highs")
+    x, y, r = res.x
+    return Circle(float(x), float(y), float(r))
+
+
+def fit_circle(xy: np.ndarray, iterations: int = 6) -> Circle:
+    """Least-squares (geometric) circle through points: Kasa's algebraic fit refined by
+    Gauss-Newton on the orthogonal distances.
+
+    Examples
+    --------
+    >>> t = np.linspace(0, 1.0, 20)
+    >>> c = fit_circle(np.column_stack([3 + 2 * np.cos(t), -1 + 2 * np.sin(t)]))
+    >>> round(c.x, 6), round(c.y, 6), round(c.r, 6)
+    (3.0, -1.0, 2.0)
+    """
+    x, y = xy[:, 0], xy[:, 1]
+    mx, my = x.mean(), y.mean()
+    u, v = x - mx, y - my
+    A = np.column_stack([u, v, np.ones_like(u)])
+    rhs = u * u + v * v
+    sol, *_ = np.linalg.lstsq(A, rhs, rcond=None)
+    a, b = sol[0] / 2, sol[1] / 2
+    r = np.sqrt(max(sol[2] + a * a + b * b, 1e-300))
+    for _ in range(iterations):
+        dx, dy = u - a, v - b
+        d = np.hypot(dx, dy)
+        d = np.maximum(d, 1e-300)
+        res = d - r
+        J = np.column_stack([-dx / d, -dy / d, -np.ones_like(d)])
+        step, *_ = np.linalg.lstsq(J, -res, rcond=None)
+        a, b, r = a + step[0], b + step[1], r + step[2]
+        if np.abs(step).max() < 1e-12 * max(r, 1.0):
+            break
+    return Circle(float(a + mx), float(b + my), float(abs(r)))
+
+
+def min_area_rectangle(xy: np.ndarray) -> tuple[float, float, float]:
+    """Minimum-area bounding rectangle by rotating the hull onto each edge.
+
+    Returns ``(length, width, angle_rad)`` with length >= width.
+
+    Examples
+    --------
+    >>> L, W, _ = min_area_rectangle(np.array([[0, 0], [4, 0], [4, 2], [0, 2]], float))
+    >>> round(L, 9), round(W, 9)
+    (4.0, 2.0)
+    """
+    h = convex_hull(xy)
+    e = np.roll(h, -1, axis=0) - h
+    ang = np.arctan2(e[:, 1], e[:, 0])
+    c, s = np.cos(ang), np.sin(ang)
+    px = h[:, 0][None] * c[:, None] + h[:, 1][None] * s[:, None]
+    py = -h[:, 0][None] * s[:, None] + h[:, 1][None] * c[:, None]
+    w = px.max(axis=1) - px.min(axis=1)
+    hgt = py.max(axis=1) - py.min(axis=1)
+    k = int(np.argmin(w * hgt))
+    L, W = max(w[k], hgt[k]), min(w[k], hgt[k])
+    return float(L), float(W), float(ang[k])

@@ -1,0 +1,268 @@
+"""Per-grain measurement: sphericities, roundness and chart cell of one closed outline.
+
+Definitions (2-D, of the photographed outline):
+
+* sphericity S = r_inscribed / r_circumscribed (thesis eq. 7.1; largest inscribed circle,
+  smallest enclosing circle), both to sub-pixel accuracy;
+* roundness R = mean radius of the corner circles / r_inscribed (Wadell 1932), each corner
+  radius capped at r_inscribed, so a disc gives exactly 1 (:mod:`labkit.shape.corners`);
+* regularity = (R + S) / 2 (Cho et al. 2006);
+* Zheng & Hryciw (2015) sphericities reported beside S: area A / (pi r_circ^2); diameter
+  D_equivalent / D_circumscribed; perimeter (perimeter of the equal-area circle) / P;
+  width-to-length W / L of the minimum-area bounding rectangle.
+
+Coordinates: ``centroid_x_px`` is the image column and ``centroid_y_px`` the row, origin at
+the top-left pixel's centre.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from labkit.errors import InputError
+from labkit.shape.chart import chart_cell
+from labkit.shape.contour import contour_from_field, orient_ccw, resample_closed, smooth_closed
+from labkit.shape.corners import Corner, corner_circles, roundness_from_corners
+from labkit.shape.geometry import (
+    Circle,
+    largest_inscribed_circle,
+    min_area_rectangle,
+    minimum_enclosing_circle,
+    polygon_area,
+    polygon_centroid,
+    polygon_perimeter,
+)
+
+__all__ = ["GrainResult", "GrainGeometry", "CSV_FIELDS", "measure_contour", "measure_mask",
+           "measure_outline", "OUTLINE_SMOOTHING", "OUTLINE_SMOOTHING_PX"]
+
+#: Light smoothing of the outline before any measure (std. dev. along the curve), as a
+#: fraction of the equivalent radius ...
+OUTLINE_SMOOTHING = 0.006
+#: ... and not below this many pixels (removes the pixel-scale noise of the contour).
+OUTLINE_SMOOTHING_PX = 0.7
+#: Gaussian blur of a binary mask before its 0.5 iso-line is taken (pixels).
+MASK_BLUR_PX = 1.5
+#: Noise floor of a binary mask's contour (pixels; see :func:`measure_contour`).
+MASK_NOISE_PX = 0.35
+#: Points per equivalent radius when the outline is resampled along its length.
+POINTS_PER_RADIUS = 160
+
+
+@dataclass(frozen=True, eq=False)
+class GrainGeometry:
+    """What the figures draw: outline and circles in pixels, frame x right y up
+    (x = column, y = -row)."""
+
+    outline: np.ndarray
+    inscribed: Circle
+    circumscribed: Circle
+    corners: tuple[Corner, ...]
+
+
+@dataclass(frozen=True)
+class GrainResult:
+    """One grain's measures (every column of ``grains.csv``; lengths in mm)."""
+
+    sample: str
+    image: str
+    grain: int
+    centroid_x_px: float
+    centroid_y_px: float
+    px_per_mm: float
+    area_mm2: float
+    equivalent_diameter_mm: float
+    perimeter_mm: float
+    inscribed_radius_mm: float
+    circumscribed_radius_mm: float
+    roundness: float
+    sphericity: float
+    regularity: float
+    sphericity_area: float
+    sphericity_diameter: float
+    sphericity_perimeter: float
+    sphericity_width_length: float
+    chart_roundness: float
+    chart_sphericity: float
+    corners: int
+    corners_excluded: int
+    split: bool
+    geometry: GrainGeometry | None = field(default=None, compare=False, repr=False)
+
+    def row(self) -> dict:
+        """The ``grains.csv`` row (no geometry)."""
+        return {k: getattr(self, k) for k in CSV_FIELDS}
+
+
+CSV_FIELDS = [f.name for f in dataclasses.fields(GrainResult) if f.name != "geometry"]
+
+
+def measure_contour(xy_px: np.ndarray, px_per_mm: float, *, sample: str = "", image: str = "",
+                    grain: int = 1, cut=None, split: bool = False,
+                    seed_xy=None, noise_px: float | None = None) -> GrainResult:
+    """Measure one closed outline given in pixels (x right, y up: x = column, y = -row).
+
+    Parameters
+    ----------
+    xy_px : (N, 2) array
+        Closed outline (either orientation) in pixels.
+    px_per_mm : float
+        Scale of the photo.
+    cut : (N,) bool array, optional
+        Points of ``xy_px`` on an artificial cut (watershed split); corners next to them are
+        excluded from R.
+    seed_xy : (x, y), optional
+        A point deep inside (e.g. the distance-transform maximum), to seed the inscribed
+        circle.
+    noise_px : float, optional
+        Noise of the contour in pixels: the floor of the corner-fit tolerance (default
+        :data:`labkit.shape.corners.FIT_TOLERANCE_PX`, right for a gray-level contour; a
+        binary mask's staircase needs about 0.4).
+    """
+    raw = np.asarray(xy_px, float)
+    if cut is not None:
+        cut = np.asarray(cut, bool)
+        if polygon_area(raw) < 0:
+            raw, cut = raw[::-1].copy(), cut[::-1].copy()
+    raw = orient_ccw(raw)
+    area = polygon_area(raw)
+    r_eq = math.sqrt(area / math.pi)
+    ds = r_eq / POINTS_PER_RADIUS
+    pts, cut_rs = _resample_with_flags(raw, ds, cut)
+    ds = polygon_perimeter(pts) / len(pts)
+    sigma = max(OUTLINE_SMOOTHING * r_eq, OUTLINE_SMOOTHING_PX)
+    c1 = smooth_closed(pts, sigma / ds)
+    ins = largest_inscribed_circle(c1, seed_xy=None if seed_xy is None else [seed_xy])
+    circ = minimum_enclosing_circle(c1)
+    corners = corner_circles(c1, ds, ins.r, cut=cut_rs, noise=noise_px)
+    R = roundness_from_corners(corners, ins.r)
+    area = polygon_area(c1)
+    perim = polygon_perimeter(c1)
+    r_eq = math.sqrt(area / math.pi)
+    L, W, _ = min_area_rectangle(c1)
+    S = ins.r / circ.r
+    cx, cy = polygon_centroid(c1)
+    cr, cs = chart_cell(R, S)
+    k = px_per_mm
+    return GrainResult(
+        sample=sample, image=image, grain=int(grain),
+        centroid_x_px=cx, centroid_y_px=-cy, px_per_mm=float(px_per_mm),
+        area_mm2=area / k**2, equivalent_diameter_mm=2 * r_eq / k, perimeter_mm=perim / k,
+        inscribed_radius_mm=ins.r / k, circumscribed_radius_mm=circ.r / k,
+        roundness=R, sphericity=S, regularity=(R + S) / 2,
+        sphericity_area=area / (math.pi * circ.r**2),
+        sphericity_diameter=r_eq / circ.r,
+        sphericity_perimeter=2 * math.pi * r_eq / perim,
+        sphericity_width_length=W / L,
+        chart_roundness=cr, chart_sphericity=cs,
+        corners=sum(not c.excluded for c in corners),
+        corners_excluded=sum(c.excluded for c in corners),
+        split=bool(split),
+        geometry=GrainGeometry(c1, ins, circ, tuple(corners)),
+    )
+
+
+def _resample_with_flags(raw, ds, flags):
+    pts = resample_closed(raw, ds)
+    if flags is None:
+        return pts, None
+    closed = np.vstack([raw, raw[:1]])
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(closed, axis=0).T))])
+    t = np.arange(len(pts)) * (s[-1] / len(pts))
+    seg = np.clip(np.searchsorted(s, t, side="right") - 1, 0, len(raw) - 1)
+    return pts, flags[seg] | flags[(seg + 1) % len(raw)]
+
+
+def measure_outline(xy, *, sample: str = "", image: str = "", grain: int = 1) -> GrainResult:
+    """Measure an outline given in mm (x right, y up), e.g. a clump's silhouette or a grain
+    read back from ``outlines.json``.
+
+    The outline is measured by the same code as photos, at a nominal resolution of 160
+    points per equivalent radius with no pixel noise floor beyond that scale; the
+    ``*_px`` fields are in that nominal pixel (1 px = equivalent radius / 100).
+
+    Examples
+    --------
+    >>> from labkit.shape.synth import rounded_rectangle
+    >>> g = rounded_rectangle(2.0, 1.0, 0.5)
+    >>> m = measure_outline(g.outline)
+    >>> round(g.roundness, 3), round(m.roundness, 2), round(g.sphericity, 3), round(m.sphericity, 3)
+    (0.5, 0.5, 0.481, 0.481)
+    """
+    xy = np.asarray(xy, float)
+    if xy.ndim != 2 or xy.shape[1] != 2 or len(xy) < 3 or not np.isfinite(xy).all():
+        raise InputError(f"expected an (N, 2) array of finite x, y with N >= 3, got shape "
+                         f"{xy.shape}", field="outline")
+    a = abs(polygon_area(xy))
+    if a <= 0:
+        raise InputError("the outline has no area", field="outline")
+    scale = 100.0 / math.sqrt(a / math.pi)  # nominal pixels per mm
+    return measure_contour(xy * scale, scale, sample=sample, image=image, grain=grain)
+
+
+def measure_mask(mask, px_per_mm: float, *, sample: str = "", image: str = "",
+                 min_area_px: int = 50) -> list[GrainResult]:
+    """Measure every grain (8-connected component) of a boolean mask, by the same code as
+    the photos.
+
+    Components touching the border and components under ``min_area_px`` pixels are skipped;
+    holes are filled. The sub-pixel outline is the 0.5 iso-line of the mask smoothed by a
+    Gaussian of :data:`MASK_BLUR_PX`; a binary staircase is coarser than a gray-level edge,
+    so expect S about 0.01 low on a 60 px disc (a photo's gray edge does better), and
+    rasterise at >= 100 px inscribed radius, or call :func:`measure_outline` on the exact
+    outline, when the values matter. Rows are image rows (``mask[row, col]``).
+
+    Parameters
+    ----------
+    mask : 2-D bool array
+        True on the grains.
+    px_per_mm : float
+        Pixels per millimetre (> 0).
+
+    Returns
+    -------
+    list of GrainResult
+        Numbered 1, 2, ... in order of the component labels (row-major scan).
+
+    Examples
+    --------
+    >>> yy, xx = np.mgrid[0:200, 0:200]
+    >>> res = measure_mask((xx - 100) ** 2 + (yy - 90) ** 2 <= 60 ** 2, px_per_mm=10.0)
+    >>> len(res), round(res[0].roundness, 2), round(res[0].sphericity, 2)  # staircase: S 0.99
+    (1, 1.0, 0.99)
+    >>> round(res[0].centroid_x_px, 1), round(res[0].centroid_y_px, 1)
+    (100.0, 90.0)
+    """
+    from scipy import ndimage
+
+    mask = np.asarray(mask)
+    if mask.ndim != 2:
+        raise InputError(f"expected a 2-D mask, got {mask.ndim} dimensions", field="mask")
+    if not (np.isfinite(px_per_mm) and px_per_mm > 0):
+        raise InputError(f"px_per_mm must be a number > 0, got {px_per_mm!r}",
+                         field="px_per_mm")
+    mask = ndimage.binary_fill_holes(mask.astype(bool))
+    lab, n = ndimage.label(mask, structure=np.ones((3, 3)))
+    out = []
+    H, W = mask.shape
+    for k, sl in enumerate(ndimage.find_objects(lab), start=1):
+        if sl is None:
+            continue
+        r0, r1 = max(sl[0].start - 4, 0), min(sl[0].stop + 4, H)
+        c0, c1 = max(sl[1].start - 4, 0), min(sl[1].stop + 4, W)
+        own = lab[r0:r1, c0:c1] == k
+        if own.sum() < min_area_px:
+            continue
+        if sl[0].start == 0 or sl[1].start == 0 or sl[0].stop == H or sl[1].stop == W:
+            continue
+        fld = ndimage.gaussian_filter(own.astype(float), MASK_BLUR_PX)
+        xy = contour_from_field(fld, 0.5, offset=(r0, c0))
+        if xy is None:
+            continue
+        out.append(measure_contour(xy, px_per_mm, sample=sample, image=image,
+                                   grain=len(out) + 1, noise_px=MASK_NOISE_PX))
+    return out
