@@ -1,0 +1,309 @@
+"""The study's steps: each calls one package's public API and reduces its result to the
+data the report reads (the contract is in :mod:`labkit.study.report`).
+
+=========  ========  ====================================================================
+step       per       calls
+=========  ========  ====================================================================
+sieve      sand      :mod:`labkit.lab` (sieve sheet -> D10..D60, Cu, Cc, USCS, curve)
+gs         sand      :mod:`labkit.lab` (pycnometer sheet -> G_s at 20 C)
+shape      sand      :mod:`labkit.shape` (grain photos per sieve range -> R, S)
+repose     sand      :mod:`labkit.repose` (pile photos -> left/right/mean angle)
+clumps     sand      :mod:`labkit.clumps` (measured outlines -> clump library)
+calibrate  sand      :mod:`labkit.simulate` (virtual repose test sweep + calibration)
+validate   study     :mod:`labkit.validation` (model against every lab angle)
+diagnose   study     :mod:`labkit.validation` (which effect is missing)
+=========  ========  ====================================================================
+
+Imports of the step packages happen inside each step, so a study whose data does not need
+a step never imports it, and a broken package fails only its own tasks.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from labkit.errors import InputError
+from labkit.study.chain import STUDY, Step, hash_path
+
+__all__ = ["default_steps", "DEM_SETTINGS"]
+
+#: DEM effort per preset used by the study: friction points of the Table 7.2/7.3 sweep and
+#: seeds per point. The grain counts are the simulate package's presets.
+DEM_SETTINGS = {
+    "quick": {"frictions": (0.4, 0.65, 0.9), "seeds": 1},
+    "paper": {"frictions": (0.4, 0.5, 0.6, 0.7, 0.8, 0.9), "seeds": 3},
+}
+
+
+def _rel(ctx, path: Path) -> str:
+    return Path(path).resolve().relative_to(ctx.out.resolve()).as_posix()
+
+
+def _need_file(path, field, sand):
+    if path is None:
+        return None
+    p = Path(path)
+    if not p.exists():
+        raise InputError(f"sand {sand!r}: {p} does not exist", file=p, field=field)
+    return {"path": str(p), "sha256": hash_path(p)}
+
+
+def _lab_rows(ctx, sand: str) -> list[dict]:
+    """The measurement-table rows of ``sand`` (sand, grading, repose_deg[, repose_sd_deg])."""
+    import pandas as pd
+
+    meas = ctx.study.measurements
+    if meas is None:
+        return []
+    df = pd.read_csv(meas)
+    for col in ("sand", "grading", "repose_deg"):
+        if col not in df.columns:
+            raise InputError(f"missing column {col!r}", file=meas, field=col)
+    df = df[df["sand"] == sand]
+    return df.to_dict(orient="records")
+
+
+# ----------------------------------------------------------------------------- sieve, G_s
+def _sieve_inputs(ctx, sand):
+    spec = ctx.study.sand(sand)
+    if spec.sieve_sheet is None:
+        return None
+    return {"sheet": _need_file(spec.sieve_sheet, "sieve_sheet", sand),
+            "samples": spec.sieve_samples}
+
+
+def _sieve_run(ctx, sand, upstream, workdir):
+    from labkit import lab
+
+    spec = ctx.study.sand(sand)
+    wanted = spec.sieve_samples or {"uniform": sand}
+    results = {r.sample: r for r in lab.analyse_sieve_sheet(spec.sieve_sheet)}
+    samples = []
+    for grading, name in wanted.items():
+        if name not in results:
+            raise InputError(f"sample {name!r} not in the sheet (has: "
+                             f"{', '.join(sorted(results))})", file=spec.sieve_sheet,
+                             field="sample")
+        r = results[name]
+        d = r.to_dict()
+        d["grading"] = grading
+        d["curve"] = {"size_mm": [float(x) for x in r.openings_mm],
+                      "percent_finer": [float(x) for x in r.percent_finer]}
+        samples.append(d)
+    fig = lab.gradation_figure([results[n] for n in wanted.values()], title=sand)
+    from labkit.fileio import save_figure
+
+    path = save_figure(fig, workdir / "gradation.png")
+    return {"samples": samples,
+            "figures": [{"path": _rel(ctx, path), "caption": f"{sand}: gradation curves"}]}
+
+
+def _gs_inputs(ctx, sand):
+    spec = ctx.study.sand(sand)
+    if spec.gs_sheet is None:
+        return None
+    return {"sheet": _need_file(spec.gs_sheet, "gs_sheet", sand), "sample": spec.gs_sample}
+
+
+def _gs_run(ctx, sand, upstream, workdir):
+    from labkit import lab
+
+    spec = ctx.study.sand(sand)
+    results = {r.sample: r for r in lab.analyse_pycnometer_sheet(spec.gs_sheet)}
+    if spec.gs_sample not in results:
+        raise InputError(f"sample {spec.gs_sample!r} not in the sheet (has: "
+                         f"{', '.join(sorted(results))})", file=spec.gs_sheet, field="sample")
+    return results[spec.gs_sample].to_dict()
+
+
+# ----------------------------------------------------------------------------- shape
+def _shape_inputs(ctx, sand):
+    spec = ctx.study.sand(sand)
+    if not spec.grain_photos:
+        return None
+    return {"folders": {k: _need_file(v, f"grain_photos.{k}", sand)
+                        for k, v in sorted(spec.grain_photos.items())},
+            "px_per_mm": spec.px_per_mm}
+
+
+def _shape_run(ctx, sand, upstream, workdir):
+    from labkit import shape
+
+    spec = ctx.study.sand(sand)
+    ranges, grains, failures, figures, outlines = [], {}, [], [], {}
+    for rng, folder in sorted(spec.grain_photos.items()):
+        sub = workdir / _safe(rng)
+        res = shape.measure_folder(folder, px_per_mm=spec.px_per_mm, sample=f"{sand} {rng}",
+                                   out=sub)
+        s = res.summary_dict()
+        s["sieve_range"] = rng
+        ranges.append(s)
+        grains[rng] = [[g["roundness"], g["sphericity"]] for g in res.grain_rows()]
+        failures += [{"file": str(f.file), "error": f.message} for f in res.failures]
+        outlines[rng] = _rel(ctx, res.outlines_path)
+        if res.chart_figure_path is not None:
+            figures.append({"path": _rel(ctx, res.chart_figure_path),
+                            "caption": f"{sand} {rng}: grains on the chart"})
+    if not any(r.get("n") for r in ranges):
+        raise InputError(f"sand {sand!r}: no grain measured in any photo "
+                         f"({len(failures)} file(s) failed)", file=next(
+                             iter(spec.grain_photos.values())))
+    return {"ranges": ranges, "grains": grains, "failures": failures, "figures": figures,
+            "outlines": outlines}
+
+
+def _safe(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in name)
+
+
+# ----------------------------------------------------------------------------- repose
+def _repose_inputs(ctx, sand):
+    spec = ctx.study.sand(sand)
+    if spec.pile_photos is None:
+        return None
+    return {"folder": _need_file(spec.pile_photos, "pile_photos", sand),
+            "manifest": _need_file(spec.pile_manifest, "pile_manifest", sand),
+            "px_per_mm": spec.pile_px_per_mm}
+
+
+def _repose_run(ctx, sand, upstream, workdir):
+    import numpy as np
+
+    from labkit import repose
+
+    spec = ctx.study.sand(sand)
+    res = repose.measure_folder(spec.pile_photos, manifest=spec.pile_manifest,
+                                px_per_mm=spec.pile_px_per_mm, out=workdir)
+    photos = [dict(r) for r in res.rows()]
+    for p in photos:
+        p.setdefault("grading", _grading_from_name(p.get("image", "")))
+    if not photos:
+        raise InputError(f"sand {sand!r}: no pile measured ({len(res.failures)} photo(s) "
+                         "failed)", file=spec.pile_photos)
+    gradings = []
+    for g in sorted({p["grading"] for p in photos}):
+        q = [p for p in photos if p["grading"] == g]
+        m = np.array([p["mean_deg"] for p in q], float)
+        gradings.append({"grading": g, "n": len(q), "mean_deg": float(m.mean()),
+                         "sd_deg": float(m.std(ddof=1)) if len(m) > 1 else None,
+                         "left_deg": float(np.mean([p["left_deg"] for p in q])),
+                         "right_deg": float(np.mean([p["right_deg"] for p in q]))})
+    figures = [{"path": _rel(ctx, p), "caption": f"{sand}: {Path(p).name}"}
+               for p in res.figure_paths[:2]]
+    return {"photos": photos, "gradings": gradings, "figures": figures,
+            "failures": [{"file": str(f.file), "error": f.message} for f in res.failures]}
+
+
+def _grading_from_name(name: str) -> str:
+    low = name.lower()
+    return "well" if ("well" in low or "mix" in low) else "uniform"
+
+
+# ----------------------------------------------------------------------------- clumps
+def _clumps_inputs(ctx, sand):
+    m = ctx.study.model
+    if m.balls_per_clump == 0:
+        return None
+    return {"balls": m.balls_per_clump, "templates": m.templates, "seed": ctx.study.seed}
+
+
+def _clumps_run(ctx, sand, upstream, workdir):
+    from labkit import clumps
+
+    m = ctx.study.model
+    shape_data = upstream["shape"]
+    outlines = shape_data["outlines"]
+    # The thesis builds its clump from the No.16-40 grains (sec. 7.2); use that range when
+    # measured, else the first one.
+    rng = "No.16-No.40" if "No.16-No.40" in outlines else sorted(outlines)[0]
+    lib = clumps.build_library(ctx.out / outlines[rng], n_balls=m.balls_per_clump,
+                               templates=m.templates, seed=ctx.study.seed)
+    path = clumps.write_library(lib, workdir / "clumps.json")
+    fig_path = clumps.plot_library(lib, workdir / "clumps.png")
+    return {"library": _rel(ctx, path), "sieve_range": rng, "balls": m.balls_per_clump,
+            "templates": [t.summary() for t in lib.templates],
+            "figures": [{"path": _rel(ctx, fig_path),
+                         "caption": f"{sand}: clump templates ({rng})"}]}
+
+
+# ----------------------------------------------------------------------------- DEM
+def _dem_inputs(ctx, sand):
+    rows = _lab_rows(ctx, sand)
+    return {"preset": ctx.preset, "settings": DEM_SETTINGS[ctx.preset],
+            "model": ctx.study.model.to_dict(ctx.study.root), "seed": ctx.study.seed,
+            "lab": rows, "options": ctx.options}
+
+
+def _calibrate_run(ctx, sand, upstream, workdir):
+    from labkit import simulate
+
+    spec = ctx.study.sand(sand)
+    settings = DEM_SETTINGS[ctx.preset]
+    lab = {r["grading"]: r for r in _lab_rows(ctx, sand)}
+    gradings = []
+    for s in upstream["sieve"]["samples"]:
+        grading = s["grading"]
+        cfg = simulate.ReposeConfig.for_sample(
+            sand=sand, grading=grading, gradation=s["curve"],
+            specific_gravity=upstream["gs"]["gs_20c"],
+            clumps=(ctx.out / upstream["clumps"]["library"]) if "clumps" in upstream else None,
+            preset=ctx.preset, seed=ctx.study.seed, **ctx.options)
+        sweep = simulate.sweep(cfg, ctx.study.model.calibrate, settings["frictions"],
+                               seeds=ctx.study.model.seeds or settings["seeds"],
+                               store=ctx.store, scheduler=ctx.scheduler)
+        row = {"grading": grading,
+               "curve": [{"value": p.value, "mean_deg": p.mean_deg, "spread_deg": p.spread_deg}
+                         for p in sweep.points]}
+        if grading in lab:
+            row["lab_deg"] = float(lab[grading]["repose_deg"])
+            cal = simulate.calibrate(cfg, ctx.study.model.calibrate, row["lab_deg"],
+                                     bounds=ctx.study.model.bounds, sweep=sweep,
+                                     store=ctx.store, scheduler=ctx.scheduler)
+            row.update({"value": cal.value, "uncertainty": cal.uncertainty,
+                        "note": cal.note})
+        gradings.append(row)
+    del spec
+    return {"parameter": ctx.study.model.calibrate, "gradings": gradings}
+
+
+def _validate_inputs(ctx, target):
+    if ctx.study.measurements is None:
+        return None
+    return {"measurements": _need_file(ctx.study.measurements, "file", "study"),
+            "preset": ctx.preset, "model": ctx.study.model.to_dict(ctx.study.root),
+            "seed": ctx.study.seed, "options": ctx.options}
+
+
+def _validate_run(ctx, target, upstream, workdir):
+    from labkit import validation
+
+    res = validation.validate_study(ctx.study, upstream, out=workdir, preset=ctx.preset,
+                                    store=ctx.store, scheduler=ctx.scheduler)
+    return res
+
+
+def _diagnose_run(ctx, target, upstream, workdir):
+    from labkit import validation
+
+    return validation.diagnose_study(ctx.study, upstream, out=workdir, preset=ctx.preset,
+                                     store=ctx.store, scheduler=ctx.scheduler)
+
+
+def default_steps() -> list[Step]:
+    """The study chain, in order."""
+    return [
+        Step("sieve", "Sieve analysis", _sieve_run, _sieve_inputs),
+        Step("gs", "Specific gravity", _gs_run, _gs_inputs),
+        Step("shape", "Grain shape", _shape_run, _shape_inputs),
+        Step("repose", "Angle of repose (photos)", _repose_run, _repose_inputs),
+        Step("clumps", "Clumps", _clumps_run, _clumps_inputs, needs=("shape",)),
+        Step("calibrate", "DEM repose test and calibration", _calibrate_run, _dem_inputs,
+             needs=("sieve", "gs"), uses=("clumps",)),
+        Step("validate", "Model against measurement", _validate_run, _validate_inputs,
+             needs=("calibrate",), uses=("sieve", "gs", "shape", "clumps"), per_sand=False),
+        Step("diagnose", "Diagnosis", _diagnose_run, _validate_inputs, needs=("validate",),
+             per_sand=False),
+    ]
+
+
+del STUDY
