@@ -218,7 +218,8 @@ def _sieve_section(res, out) -> str:
                          _num(s.get("d50_mm"), 3), _num(s.get("d60_mm"), 3),
                          _num(s.get("cu"), 2), _num(s.get("cc"), 2),
                          _num(s.get("fines_percent"), 1), _e(s.get("uscs_symbol") or ""),
-                         _e(s.get("uscs_name") or ""), _num(s.get("mass_balance_percent"), 2),
+                         _e(s.get("uscs_name") or ""),
+                         _num(s.get("sieving_loss_percent"), 2),
                          _e("; ".join(s.get("warnings") or []))])
             c = s.get("curve") or {}
             if c.get("size_mm"):
@@ -238,7 +239,7 @@ def _sieve_section(res, out) -> str:
             "<p class=\"note\">The class is computed from the curve; the thesis calls its mix "
             "\"well graded\".</p>"
             + _table(["sand", "grading", "D10 mm", "D30 mm", "D50 mm", "D60 mm", "Cu", "Cc",
-                      "fines %", "USCS", "name", "mass balance %", "warnings"], rows, left=2)
+                      "fines %", "USCS", "name", "sieving loss %", "warnings"], rows, left=2)
             + _fig_html(fig, "Gradation curves of every sand (solid: uniform, dashed: mix)"))
 
 

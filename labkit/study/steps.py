@@ -85,14 +85,15 @@ def _sieve_run(ctx, sand, upstream, workdir):
                              f"{', '.join(sorted(results))})", file=spec.sieve_sheet,
                              field="sample")
         r = results[name]
-        d = r.to_dict()
+        d = {k: v for k, v in r.to_dict().items()
+             if k not in ("sieves", "gradation", "clauses", "uscs_candidates")}
         d["grading"] = grading
-        d["curve"] = {"size_mm": [float(x) for x in r.openings_mm],
-                      "percent_finer": [float(x) for x in r.percent_finer]}
+        d["curve"] = {"size_mm": [float(x) for x in r.gradation.sizes_mm],
+                      "percent_finer": [float(x) for x in r.gradation.percent_finer]}
         samples.append(d)
-    fig = lab.gradation_figure([results[n] for n in wanted.values()], title=sand)
     from labkit.fileio import save_figure
 
+    fig = lab.plot_gradation([results[n] for n in wanted.values()], title=sand)
     path = save_figure(fig, workdir / "gradation.png")
     return {"samples": samples,
             "figures": [{"path": _rel(ctx, path), "caption": f"{sand}: gradation curves"}]}
@@ -113,7 +114,9 @@ def _gs_run(ctx, sand, upstream, workdir):
     if spec.gs_sample not in results:
         raise InputError(f"sample {spec.gs_sample!r} not in the sheet (has: "
                          f"{', '.join(sorted(results))})", file=spec.gs_sheet, field="sample")
-    return results[spec.gs_sample].to_dict()
+    d = results[spec.gs_sample].to_dict()
+    d["trials"] = d.pop("n_trials")
+    return d
 
 
 # ----------------------------------------------------------------------------- shape
@@ -169,17 +172,39 @@ def _repose_inputs(ctx, sand):
 def _repose_run(ctx, sand, upstream, workdir):
     import numpy as np
 
-    from labkit import repose
+    from labkit.fileio import write_text
+    from labkit.repose.figures import plot_photo
+    from labkit.repose.pipeline import measure_folders, read_image
 
     spec = ctx.study.sand(sand)
-    res = repose.measure_folder(spec.pile_photos, manifest=spec.pile_manifest,
-                                px_per_mm=spec.pile_px_per_mm, out=workdir)
-    photos = [dict(r) for r in res.rows()]
-    for p in photos:
-        p.setdefault("grading", _grading_from_name(p.get("image", "")))
+    manifest = spec.pile_manifest
+    if manifest is None and spec.pile_px_per_mm is not None:
+        # one scale for the folder: say it through a manifest, the pipeline's own input
+        lines = ["image,px_per_mm"] + [f"{p.name},{spec.pile_px_per_mm}"
+                                       for p in sorted(Path(spec.pile_photos).iterdir())]
+        manifest = write_text(workdir / "manifest.csv", "\n".join(lines) + "\n")
+    done, failed = measure_folders([spec.pile_photos], manifest=manifest,
+                                   progress_desc=f"repose {sand}")
+    photos, figures = [], []
+    for k, m in enumerate(done):
+        r = m.result_mm or m.result
+        name = Path(m.image).name
+        grading = m.meta.get("grading") or _grading_from_name(name)
+        photos.append({"image": name, "grading": grading, "left_deg": r.left_deg,
+                       "right_deg": r.right_deg, "mean_deg": r.mean_deg,
+                       "mean_se_deg": r.mean_se_deg,
+                       "left_right_diff_deg": r.left_right_diff_deg,
+                       "height_mm": r.height if m.result_mm is not None else None,
+                       "base_width_mm": r.base_width if m.result_mm is not None else None,
+                       "cross_check_deg": r.cross_check_deg})
+        if k < 2:  # two annotated photos on the page are enough to check the machine
+            path = plot_photo(read_image(m.image), m.result, m.baseline,
+                              workdir / f"{Path(name).stem}_repose.png", width_in=6.0)
+            figures.append({"path": _rel(ctx, path), "caption": f"{sand}: {name}"})
     if not photos:
-        raise InputError(f"sand {sand!r}: no pile measured ({len(res.failures)} photo(s) "
-                         "failed)", file=spec.pile_photos)
+        raise InputError(f"sand {sand!r}: no pile measured ({len(failed)} photo(s) failed: "
+                         + "; ".join(msg for _, msg in failed[:3]) + ")",
+                         file=spec.pile_photos)
     gradings = []
     for g in sorted({p["grading"] for p in photos}):
         q = [p for p in photos if p["grading"] == g]
@@ -188,10 +213,8 @@ def _repose_run(ctx, sand, upstream, workdir):
                          "sd_deg": float(m.std(ddof=1)) if len(m) > 1 else None,
                          "left_deg": float(np.mean([p["left_deg"] for p in q])),
                          "right_deg": float(np.mean([p["right_deg"] for p in q]))})
-    figures = [{"path": _rel(ctx, p), "caption": f"{sand}: {Path(p).name}"}
-               for p in res.figure_paths[:2]]
     return {"photos": photos, "gradings": gradings, "figures": figures,
-            "failures": [{"file": str(f.file), "error": f.message} for f in res.failures]}
+            "failures": [{"file": f, "error": msg} for f, msg in failed]}
 
 
 def _grading_from_name(name: str) -> str:

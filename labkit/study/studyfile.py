@@ -133,8 +133,9 @@ class SandSpec:
         Pycnometer sheet; ``gs_sample`` is the sample name in it.
     grain_photos : dict
         Sieve range (``No.16-No.40``) -> folder of grain photos.
-    px_per_mm : float or None
-        Scale of the grain photos, pixels per millimetre.
+    px_per_mm : float, dict or None
+        Scale of the grain photos, pixels per millimetre: one value, or one per sieve range
+        (a stereomicroscope is zoomed per range). See :meth:`scale`.
     pile_photos : Path or None
         Folder of side-view pile photos (angle of repose, thesis sec. 5.3).
     pile_px_per_mm : float or None
@@ -149,7 +150,7 @@ class SandSpec:
     gs_sheet: Path | None = None
     gs_sample: str | None = None
     grain_photos: dict = field(default_factory=dict)
-    px_per_mm: float | None = None
+    px_per_mm: float | dict | None = None
     pile_photos: Path | None = None
     pile_px_per_mm: float | None = None
     pile_manifest: Path | None = None
@@ -178,7 +179,14 @@ class SandSpec:
             raise InputError("grain_photos must map sieve range -> folder", file=file,
                              row=index + 1, field="grain_photos")
         px = d.get("px_per_mm")
-        if px is not None:
+        if isinstance(px, dict):
+            bad = sorted(set(px) - set(photos))
+            if bad:
+                raise InputError(f"px_per_mm names sieve range {bad[0]!r}, which has no "
+                                 "grain_photos", file=file, row=index + 1, field="px_per_mm")
+            px = {str(k): float(_number(v, f"px_per_mm.{k}", file, lo=1e-6))
+                  for k, v in px.items()}
+        elif px is not None:
             px = float(_number(px, "px_per_mm", file, lo=1e-6))
         ppx = d.get("pile_px_per_mm")
         if ppx is not None:
@@ -198,6 +206,12 @@ class SandSpec:
             pile_manifest=_path(root, d.get("pile_manifest"), "pile_manifest", file),
         )
 
+    def scale(self, sieve_range: str) -> float | None:
+        """Pixels per mm of the photos of ``sieve_range`` (None: the photos' own)."""
+        if isinstance(self.px_per_mm, dict):
+            return self.px_per_mm.get(sieve_range)
+        return self.px_per_mm
+
     def to_dict(self, root: Path) -> dict:
         """The ``[[sand]]`` table, paths relative to ``root``; ``None`` entries dropped."""
         out = {
@@ -207,7 +221,8 @@ class SandSpec:
             "gs_sheet": _rel(root, self.gs_sheet),
             "gs_sample": self.gs_sample,
             "grain_photos": {k: _rel(root, v) for k, v in self.grain_photos.items()},
-            "px_per_mm": self.px_per_mm,
+            "px_per_mm": (dict(self.px_per_mm) if isinstance(self.px_per_mm, dict)
+                          else self.px_per_mm),
             "pile_photos": _rel(root, self.pile_photos),
             "pile_px_per_mm": self.pile_px_per_mm,
             "pile_manifest": _rel(root, self.pile_manifest),
