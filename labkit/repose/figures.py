@@ -96,11 +96,13 @@ def plot_model_pile(x, y, r, result: ReposeResult, path, *, dpi: int = 150):
     return save_figure(fig, path, dpi=dpi)
 
 
-def plot_photo(image, result: ReposeResult, frame, path, *, dpi: int = 100):
+def plot_photo(image, result: ReposeResult, frame, path, *, width_in: float = 10.0,
+               dpi: int = 100):
     """Save ``image`` (RGB array) annotated with ``result`` (measured in pixels in the
-    levelled frame ``frame``, a :class:`labkit.repose.baseline.Baseline`)."""
+    levelled frame ``frame``, a :class:`labkit.repose.baseline.Baseline`): the surface
+    profile, the base line, the band limits and the fitted lines with their angles."""
     h, w = image.shape[:2]
-    fig, ax = plt.subplots(figsize=(w / dpi, h / dpi), dpi=dpi)
+    fig, ax = plt.subplots(figsize=(width_in, width_in * h / w), dpi=dpi)
     ax.imshow(image)
     draw_measurement(ax, result, to_plot=frame.to_image)
     ax.set_xlim(0, w)

@@ -11,8 +11,8 @@ from labkit.errors import ComputationError, InputError
 from labkit.repose.fit import robust_line_fit
 from labkit.repose.result import ReposeResult
 
-__all__ = ["measure_profile", "DEFAULT_BAND", "CROWN_FRACTION", "DIFF_LIMIT_DEG",
-           "TOE_FRACTION", "MIN_BAND_POINTS"]
+__all__ = ["measure_profile", "silhouette_profile", "DEFAULT_BAND", "CROWN_FRACTION",
+           "DIFF_LIMIT_DEG", "TOE_FRACTION", "MIN_BAND_POINTS"]
 
 #: Height band of the flank fit, fractions of the pile height. The thesis draws its line
 #: "near the mid-height of the slope" (sec. 5.3); 25-75 % is the band of the LAMMPS
@@ -218,3 +218,56 @@ def measure_profile(x, y, *, band=DEFAULT_BAND, base_y=None, unit: str = "m",
         method="upper surface profile; Huber line fit per flank over the height band "
                "(thesis sec. 5.3: line near mid-height each side, mean of the two)",
         warnings=tuple(warn), inputs=info)
+
+
+def silhouette_profile(soft, base, *, cols=None, rgb=None):
+    """Upper surface profile of a smoothed silhouette, in the levelled frame of ``base``.
+
+    Parameters
+    ----------
+    soft : ndarray (H, W), float 0-1
+        Smoothed pile mask (:class:`labkit.repose.segment.Silhouette` ``.soft``).
+    base : Baseline
+        The plate edge; gives the levelled frame.
+    cols : (int, int), optional
+        Column range to scan (default: all).
+    rgb : ndarray (H, W, 3), optional
+        The photo; when given, each point is refined to the colour half-way between
+        background and sand (:func:`labkit.repose.segment.refine_outline`).
+
+    Returns
+    -------
+    u, v : ndarray
+        Levelled coordinates (px) of the topmost 0.5 crossing in each column, linearly
+        interpolated between the two rows that straddle it; columns without a crossing
+        are left out.
+
+    Examples
+    --------
+    A half-plane whose top edge is at row 4.5 (rows 0-3 empty, 4 half, 5+ full):
+
+    >>> import numpy as np
+    >>> from labkit.repose.baseline import Baseline
+    >>> s = np.zeros((10, 3)); s[4] = 0.5; s[5:] = 1.0
+    >>> u, v = silhouette_profile(s, Baseline(row0=9.0, slope=0.0))
+    >>> v.tolist()   # plate edge at row 9: 9 - 4 = 5 px up
+    [5.0, 5.0, 5.0]
+    """
+    soft = np.asarray(soft, dtype=float)
+    c0, c1 = (0, soft.shape[1]) if cols is None else cols
+    sub = soft[:, c0:c1]
+    above = sub >= 0.5
+    has = above.any(axis=0)
+    r = np.argmax(above, axis=0)
+    c = np.arange(c0, c1)
+    ok = has & (r > 0)
+    r, c = r[ok], c[ok]
+    p1 = soft[r, c]
+    p0 = soft[r - 1, c]
+    den = np.where(p1 - p0 > 1e-9, p1 - p0, 1.0)
+    row = (r - 1) + (0.5 - p0) / den
+    if rgb is not None:
+        from labkit.repose.segment import refine_outline
+
+        row = refine_outline(rgb, c, row)
+    return base.to_level(c.astype(float), row)

@@ -1,0 +1,152 @@
+"""The base line of a pile photo: the plate's top edge, found as the longest straight
+bright-below edge across the image, and the levelled frame it defines."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from labkit.errors import InputError
+
+__all__ = ["Baseline", "find_baseline", "MAX_TILT_DEG", "MIN_EDGE_COLUMNS"]
+
+#: Largest camera tilt searched for, degrees (a side-view photo taken with care).
+MAX_TILT_DEG = 6.0
+#: Fraction of the sampled columns that must lie on the plate edge line.
+MIN_EDGE_COLUMNS = 0.4
+
+
+@dataclass(frozen=True)
+class Baseline:
+    """The plate's top edge ``row = row0 + slope * col`` and the levelled frame on it.
+
+    Levelled coordinates: ``u`` along the edge (px, increasing with col), ``v`` up from the
+    edge (px, perpendicular to it). ``tilt_deg = atan(-slope)`` is the camera roll
+    (positive: the plate rises to the right in the image).
+    """
+
+    row0: float
+    slope: float
+    method: str = "detected"
+    inliers: float = 1.0
+
+    @property
+    def tilt_deg(self) -> float:
+        return math.degrees(math.atan(-self.slope))
+
+    def _axes(self):
+        n = math.hypot(1.0, self.slope)
+        return (1.0 / n, self.slope / n), (self.slope / n, -1.0 / n)
+
+    def to_level(self, col, row):
+        """Image (col, row) -> levelled (u, v)."""
+        (ex, ey), (nx, ny) = self._axes()
+        dc, dr = np.asarray(col, float), np.asarray(row, float) - self.row0
+        return dc * ex + dr * ey, dc * nx + dr * ny
+
+    def to_image(self, u, v):
+        """Levelled (u, v) -> image (col, row)."""
+        (ex, ey), (nx, ny) = self._axes()
+        u, v = np.asarray(u, float), np.asarray(v, float)
+        return u * ex + v * nx, self.row0 + u * ey + v * ny
+
+    def row_at(self, col):
+        """Row of the edge at ``col``."""
+        return self.row0 + self.slope * np.asarray(col, float)
+
+
+def find_baseline(lum, *, source: str = "image", step: int = 4, seed: int = 0) -> Baseline:
+    """Find the plate's top edge in a luminance image.
+
+    Parameters
+    ----------
+    lum : ndarray (H, W)
+        Luminance, any scale.
+    step : int
+        Column sampling step, px.
+    seed : int
+        Seed of the RANSAC sampling (the result is deterministic for a given seed).
+
+    Returns
+    -------
+    Baseline
+
+    Raises
+    ------
+    InputError
+        No straight edge across at least ``MIN_EDGE_COLUMNS`` of the width.
+
+    Notes
+    -----
+    The plate is the bright band under the pile, so its top edge is where the image gets
+    brighter going down. Per sampled column the strongest positive vertical gradient rows
+    (the top eight) are candidates; RANSAC over lines with ``|tilt| <= MAX_TILT_DEG`` keeps
+    the line through most columns (within 1.5 px), and a least-squares fit through the
+    sub-pixel gradient peaks (parabola through the peak and its neighbours) gives the edge.
+    """
+    import cv2
+
+    lum = np.asarray(lum, dtype=np.float32)
+    H, W = lum.shape
+    def vgrad(sigma):
+        g = cv2.GaussianBlur(lum, (0, 0), sigma)
+        out = np.zeros_like(g)
+        out[1:-1] = 0.5 * (g[2:] - g[:-2])
+        return out
+
+    # coarse (sigma 2.5 px, to quiet the sand texture) for the search, fine for the fit
+    gy = vgrad(1.2)
+    cols = np.arange(2, W - 2, step)
+    sub = vgrad(2.5)[:, cols]
+    sub[: max(2, H // 10)] = 0  # the plate is not at the very top
+    sub[-2:] = 0
+    k = 8
+    cand = np.argsort(-sub, axis=0)[:k]  # rows of the k strongest positive edges
+    strength = np.take_along_axis(sub, cand, axis=0)
+    cc = np.broadcast_to(cols, cand.shape).ravel()
+    rr = cand.ravel().astype(float)
+    ok = strength.ravel() > 0
+    cc, rr = cc[ok], rr[ok]
+    if cc.size < 10:
+        raise InputError("no plate edge found (no bright-below edge); give base_row in the "
+                         "manifest", file=source, field="base_row")
+    rng = np.random.default_rng(seed)
+    best, best_n = None, -1
+    max_slope = math.tan(math.radians(MAX_TILT_DEG))
+    for _ in range(300):
+        i, j = rng.integers(0, cc.size, 2)
+        if cc[i] == cc[j]:
+            continue
+        b = (rr[j] - rr[i]) / (cc[j] - cc[i])
+        if abs(b) > max_slope:
+            continue
+        a = rr[i] - b * cc[i]
+        inl = np.abs(rr - (a + b * cc)) <= 1.5
+        n = np.unique(cc[inl]).size
+        if n > best_n:
+            best, best_n = (a, b), n
+    if best is None or best_n < MIN_EDGE_COLUMNS * cols.size:
+        raise InputError(f"no plate edge found (straight edge across {best_n} of {cols.size} "
+                         "sampled columns); give base_row in the manifest", file=source,
+                         field="base_row")
+    a, b = best
+    for _ in range(2):
+        pred = a + b * cols
+        r0 = np.clip(np.round(pred).astype(int), 1, H - 2)
+        # the gradient peak within +-2 px of the line, per column
+        win = np.stack([gy[np.clip(r0 + d, 1, H - 2), cols] for d in range(-2, 3)])
+        pk = np.argmax(win, axis=0)
+        rp = r0 + pk - 2
+        y0 = gy[np.clip(rp - 1, 0, H - 1), cols]
+        y1 = gy[rp, cols]
+        y2 = gy[np.clip(rp + 1, 0, H - 1), cols]
+        den = y0 - 2 * y1 + y2
+        off = np.where(np.abs(den) > 1e-9, 0.5 * (y0 - y2) / np.where(den == 0, 1, den), 0.0)
+        rs = rp + np.clip(off, -1, 1)
+        good = (y1 > 0) & (np.abs(rs - pred) <= 1.5)
+        A = np.column_stack([np.ones(good.sum()), cols[good]])
+        a, b = np.linalg.lstsq(A, rs[good], rcond=None)[0]
+    return Baseline(row0=float(a), slope=float(b), method="detected",
+                    inliers=float(best_n / cols.size))

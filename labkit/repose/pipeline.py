@@ -1,0 +1,210 @@
+"""Measure pile photos: one photo (:func:`measure_photo`) or folders with a manifest
+(:func:`measure_folders`), collecting per-file failures instead of stopping."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from labkit.errors import InputError, LabkitError
+from labkit.repose.baseline import Baseline, find_baseline
+from labkit.repose.profile import DEFAULT_BAND, measure_profile, silhouette_profile
+from labkit.repose.result import ReposeResult
+from labkit.repose.segment import image_too_dark, segment_pile
+
+__all__ = ["PhotoMeasurement", "measure_photo", "read_image", "read_manifest",
+           "measure_folders", "IMAGE_SUFFIXES", "MANIFEST_COLUMNS"]
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp")
+#: Manifest columns understood (all but ``image`` optional): ``px_per_mm`` or a reference
+#: length (``ref_length_px`` with ``ref_length_mm``) for the scale, ``base_row`` (plate top
+#: edge row, px from the top, when it cannot be detected), ``sand``, ``grading``.
+MANIFEST_COLUMNS = ("image", "sand", "grading", "px_per_mm", "ref_length_px",
+                    "ref_length_mm", "base_row")
+
+
+@dataclass(frozen=True, eq=False)
+class PhotoMeasurement:
+    """One photo's measurement: ``result`` in pixels (levelled frame), ``result_mm`` when
+    the scale is known, the base line and the manifest fields used."""
+
+    image: str
+    result: ReposeResult
+    baseline: Baseline
+    px_per_mm: float | None = None
+    result_mm: ReposeResult | None = None
+    meta: dict = field(default_factory=dict)
+
+
+def read_image(path) -> np.ndarray:
+    """Read an image file as RGB uint8 (alpha dropped, grey expanded)."""
+    import cv2
+
+    path = Path(path)
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if img is None:
+        raise InputError("cannot read the image (not an image file, or damaged)", file=path)
+    return img[..., ::-1].copy()
+
+
+def measure_photo(image, *, band=DEFAULT_BAND, base_row: float | None = None,
+                  px_per_mm: float | None = None, source: str | None = None
+                  ) -> PhotoMeasurement:
+    """Measure the angle of repose on a side-view photo of a pile on a plate.
+
+    Parameters
+    ----------
+    image : path or ndarray (H, W, 3) uint8 RGB
+        The photo.
+    band : (float, float)
+        Height band of the flank fits, fractions of the pile height.
+    base_row : float, optional
+        Row of the plate's top edge (px from the top, taken as level); default: detected
+        (:func:`labkit.repose.baseline.find_baseline`), which also levels a tilted camera.
+    px_per_mm : float, optional
+        Scale; when given, ``result_mm`` carries height and widths in mm.
+    source : str, optional
+        Name for messages (default: the file name).
+
+    Returns
+    -------
+    PhotoMeasurement
+
+    Raises
+    ------
+    InputError
+        Too dark, no plate edge, no pile, two piles, pile cut by the image edge, or a flank
+        too short for the band.
+    """
+    if isinstance(image, (str, Path)):
+        source = source or Path(image).name
+        rgb = read_image(image)
+    else:
+        rgb = np.asarray(image)
+        source = source or "image"
+    if rgb.ndim != 3 or rgb.shape[2] < 3:
+        raise InputError(f"expected an RGB image, got shape {rgb.shape}", file=source)
+    rgb = rgb[..., :3]
+    dark = image_too_dark(rgb)
+    if dark is not None:
+        raise InputError(f"image too dark to segment (99th-percentile brightness {dark:.0f} "
+                         "of 255); expose for the pile", file=source)
+    lum = rgb.astype(np.float32).mean(axis=2)
+    if base_row is None:
+        base = find_baseline(lum, source=source)
+    else:
+        base_row = float(base_row)
+        if not (0 < base_row < rgb.shape[0]):
+            raise InputError(f"base_row must be inside the image (0-{rgb.shape[0]} px), got "
+                             f"{base_row:g}", file=source, field="base_row")
+        base = Baseline(row0=base_row, slope=0.0, method="manifest base_row")
+    sil = segment_pile(rgb, base, source=source)
+    u, v = silhouette_profile(sil.soft, base, cols=(sil.bbox[1], sil.bbox[3]), rgb=rgb)
+    warn = []
+    if abs(base.tilt_deg) > 0.05:
+        warn.append(f"camera tilt {base.tilt_deg:+.2f} deg levelled")
+    res = measure_profile(u, v, band=band, base_y=0.0, unit="px", source=source,
+                          smooth=None, warnings=warn,
+                          inputs={"baseline": base.method, "tilt_deg": base.tilt_deg,
+                                  "base_row0": base.row0, "base_slope": base.slope,
+                                  "pile_area_px": sil.area_px})
+    res_mm = None
+    if px_per_mm is not None:
+        res_mm = res.scaled(1.0 / px_per_mm, "mm")
+    return PhotoMeasurement(image=source, result=res, baseline=base, px_per_mm=px_per_mm,
+                            result_mm=res_mm)
+
+
+def _num(row, key, file, rown):
+    val = row.get(key)
+    if val is None or (isinstance(val, float) and math.isnan(val)) or str(val).strip() == "":
+        return None
+    try:
+        out = float(val)
+    except (TypeError, ValueError):
+        raise InputError(f"expected a number, got {val!r}", file=file, row=rown,
+                         field=key) from None
+    if not (math.isfinite(out) and out > 0):
+        raise InputError(f"expected a number > 0, got {val!r}", file=file, row=rown,
+                         field=key)
+    return out
+
+
+def read_manifest(path) -> dict:
+    """Read a manifest CSV into ``{image file name: {sand, grading, px_per_mm, base_row}}``.
+
+    The scale is ``px_per_mm``, or ``ref_length_px / ref_length_mm`` (a length of known
+    size measured in the photo, e.g. between two marks of the plate's scale).
+    """
+    import pandas as pd
+
+    path = Path(path)
+    try:
+        df = pd.read_csv(path, dtype=str, keep_default_na=False)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"cannot read the manifest: {exc}", file=path) from None
+    if "image" not in df.columns:
+        raise InputError("the manifest needs an 'image' column", file=path, field="image")
+    out = {}
+    for i, row in enumerate(df.to_dict("records"), start=1):
+        name = str(row["image"]).strip()
+        if not name:
+            raise InputError("empty image name", file=path, row=i, field="image")
+        scale = _num(row, "px_per_mm", path, i)
+        ref_px, ref_mm = _num(row, "ref_length_px", path, i), _num(row, "ref_length_mm",
+                                                                   path, i)
+        if scale is None and ref_px is not None:
+            if ref_mm is None:
+                raise InputError("ref_length_px given without ref_length_mm", file=path,
+                                 row=i, field="ref_length_mm")
+            scale = ref_px / ref_mm
+        out[Path(name).name] = {
+            "sand": str(row.get("sand", "")).strip(),
+            "grading": str(row.get("grading", "")).strip(),
+            "px_per_mm": scale,
+            "base_row": _num(row, "base_row", path, i),
+        }
+    return out
+
+
+def find_images(dirs) -> list:
+    """Image files in the given folders (or files), sorted by name within each folder."""
+    files = []
+    for d in dirs:
+        d = Path(d)
+        if d.is_file():
+            files.append(d)
+        elif d.is_dir():
+            files.extend(sorted(p for p in d.iterdir()
+                                if p.suffix.lower() in IMAGE_SUFFIXES and p.is_file()))
+        else:
+            raise InputError("no such folder or file", file=d)
+    return files
+
+
+def measure_folders(dirs, *, manifest=None, band=DEFAULT_BAND, progress_desc="repose"):
+    """Measure every photo in ``dirs``.
+
+    Returns ``(measurements, failures)``: a list of :class:`PhotoMeasurement` and a list of
+    ``(file, message)`` for the photos that could not be measured.
+    """
+    from labkit.progress import progress
+
+    meta = read_manifest(manifest) if manifest is not None else {}
+    files = find_images(dirs)
+    done, failed = [], []
+    for path in progress(files, desc=progress_desc, unit="photo"):
+        info = meta.get(path.name, {})
+        try:
+            m = measure_photo(path, band=band, base_row=info.get("base_row"),
+                              px_per_mm=info.get("px_per_mm"), source=path.name)
+        except LabkitError as exc:
+            failed.append((str(path), str(exc)))
+            continue
+        done.append(PhotoMeasurement(image=str(path), result=m.result, baseline=m.baseline,
+                                     px_per_mm=m.px_per_mm, result_mm=m.result_mm,
+                                     meta=info))
+    return done, failed
