@@ -12,7 +12,9 @@ Conventions
 -----------
 - A labkit sample becomes one location and one sample: ``LOCA_ID`` = sample name,
   ``SAMP_TOP`` = 0.00 m, ``SAMP_REF`` = "1", ``SAMP_TYPE`` = "B" (bulk), ``SAMP_ID`` = sample
-  name, ``SPEC_REF`` = "1", ``SPEC_DPTH`` = 0.00 m (lab sheets carry no depths).
+  name, ``SPEC_DPTH`` = 0.00 m (lab sheets carry no depths); ``SPEC_REF`` = the stem of the
+  sheet the result came from, so one sand on two sieve sheets gives two specimens. Read back,
+  a specimen is named ``LOCA_ID/SPEC_REF`` (``Sile/sieve_uniform``).
 - GRAG's fractions use the AGS4 dictionary's boundaries (BS EN ISO 14688-1): cobbles > 63 mm,
   gravel 63-2 mm, sand 2 mm-63 um, fines < 63 um. They are read off the sieve curve at 63, 2
   and 0.063 mm by the same log-linear interpolation as D_p, and left blank (with a remark)
@@ -57,8 +59,16 @@ def _table(headings, units, types, rows):
     return pd.DataFrame(data, columns=cols)
 
 
-def _keys(sample):
-    return [sample, "0.00", "1", "B", sample, "1", "0.00"]
+def _spec(result) -> str:
+    """SPEC_REF of a result: the stem of the sheet it came from (so one sample tested on two
+    sheets gives two specimens), "1" when unknown."""
+    from pathlib import Path
+
+    return Path(result.source).stem if getattr(result, "source", None) else "1"
+
+
+def _keys(sample, spec="1"):
+    return [sample, "0.00", "1", "B", sample, spec, "0.00"]
 
 
 def _fmt(v, nd):
@@ -66,9 +76,15 @@ def _fmt(v, nd):
 
 
 def _sf(v, n=3):
-    if v is None:
+    """AGS ``nSF``: n significant figures, trailing zeros kept (2 -> '2.00')."""
+    if v is None or not math.isfinite(v):
         return ""
-    return f"{v:.{n}g}" if abs(v) < 10 ** n else f"{v:.0f}"
+    if v == 0:
+        return f"{0:.{n - 1}f}"
+    decimals = n - 1 - math.floor(math.log10(abs(v)))
+    if decimals <= 0:
+        return f"{round(v, decimals):.0f}"
+    return f"{v:.{decimals}f}"
 
 
 def write_ags(path, *, sieve_results=(), gs_results=(), project_id: str = "LABKIT",
@@ -105,7 +121,7 @@ def write_ags(path, *, sieve_results=(), gs_results=(), project_id: str = "LABKI
                         "TRAN_RECV", "TRAN_DLIM", "TRAN_RCON"],
                        ["", "yyyy-mm-dd", "", "", "", "", "", ""],
                        ["X", "DT", "X", "X", "X", "X", "X", "X"],
-                       [["1", date, producer, "Draft", "4.1.1", "-", "", "+"]]),
+                       [["1", date, producer, "Draft", "4.1.1", "-", "|", "+"]]),
     }
     units = {"", "m", "mm", "%", "Mg/m3", "ml", "yyyy-mm-dd"}
     tables["UNIT"] = _table(["UNIT_UNIT", "UNIT_DESC"], ["", ""], ["X", "X"],
@@ -144,17 +160,18 @@ def write_ags(path, *, sieve_results=(), gs_results=(), project_id: str = "LABKI
                       "63/2/0.063 mm read off the sieve curve (log-linear)")
             if p0063 is None:
                 remark += "; 0.063 mm not reached by the sieves: sand and fines blank"
-            grag_rows.append(_keys(r.sample) + [
-                _sf(r.cu, 3), _sf(r.cc, 3), _fmt(vcre, 1), _fmt(grav, 1), _fmt(sand, 1),
-                _fmt(p0063, 1), "ASTM D6913 sieve analysis (labkit)", remark])
+            grag_rows.append(_keys(r.sample, _spec(r)) + [
+                _sf(r.cu, 3), _fmt(vcre, 1), _fmt(grav, 1), _fmt(sand, 1), _fmt(p0063, 1),
+                remark, "ASTM D6913 sieve analysis (labkit)", _sf(r.cc, 3)])
             kind = "WS" if r.washed_dry_mass_g is not None else "DS"
             for size, perp in zip(g.sizes_mm, g.percent_finer, strict=True):
-                grat_rows.append(_keys(r.sample) + [f"{size:.3g}", f"{perp:.1f}", kind, ""])
+                grat_rows.append(_keys(r.sample, _spec(r))
+                                 + [_sf(size, 3), f"{perp:.1f}", kind, ""])
         tables["GRAG"] = _table(
-            _KEYS + ["GRAG_UC", "GRAG_CC", "GRAG_VCRE", "GRAG_GRAV", "GRAG_SAND", "GRAG_FINE",
-                     "GRAG_METH", "GRAG_REM"],
-            _KEY_UNIT + ["", "", "%", "%", "%", "%", "", ""],
-            _KEY_TYPE + ["3SF", "3SF", "1DP", "1DP", "1DP", "1DP", "X", "X"], grag_rows)
+            _KEYS + ["GRAG_UC", "GRAG_VCRE", "GRAG_GRAV", "GRAG_SAND", "GRAG_FINE",
+                     "GRAG_REM", "GRAG_METH", "GRAG_CC"],
+            _KEY_UNIT + ["", "%", "%", "%", "%", "", "", ""],
+            _KEY_TYPE + ["3SF", "1DP", "1DP", "1DP", "1DP", "X", "X", "3SF"], grag_rows)
         tables["GRAT"] = _table(_KEYS + ["GRAT_SIZE", "GRAT_PERP", "GRAT_TYPE", "GRAT_REM"],
                                 _KEY_UNIT + ["mm", "%", "", ""],
                                 _KEY_TYPE + ["3SF", "1DP", "PA", "X"], grat_rows)
@@ -162,15 +179,23 @@ def write_ags(path, *, sieve_results=(), gs_results=(), project_id: str = "LABKI
         rows = []
         for r in gs_results:
             pden = r.gs_20c * RHO_W20_MG_M3
-            rows.append(_keys(r.sample) + [
-                f"{pden:.3f}", "SMALL PYK", "500",
+            rows.append(_keys(r.sample, _spec(r)) + [
+                f"{pden:.3f}", "SMALL PYK",
                 f"ASTM D854 water pycnometer; G_s(20 C) = {r.gs_20c:.3f}; PDEN = G_s x "
                 f"rho_w(20 C) = G_s x {RHO_W20_MG_M3:.6f} Mg/m3; {len(r.trials)} trials, "
-                f"spread {r.spread_percent:.2f} %", "ASTM D854 (labkit)"])
-        tables["LPDN"] = _table(_KEYS + ["LPDN_PDEN", "LPDN_TYPE", "LPDN_PVOL", "LPDN_REM",
-                                         "LPDN_METH"],
-                                _KEY_UNIT + ["Mg/m3", "", "ml", "", ""],
-                                _KEY_TYPE + ["XN", "PA", "0DP", "X", "X"], rows)
+                f"spread {r.spread_percent:.2f} %", "ASTM D854 (labkit)", "500"])
+        tables["LPDN"] = _table(_KEYS + ["LPDN_PDEN", "LPDN_TYPE", "LPDN_REM", "LPDN_METH",
+                                         "LPDN_PVOL"],
+                                _KEY_UNIT + ["Mg/m3", "", "", "", "ml"],
+                                _KEY_TYPE + ["XN", "PA", "X", "X", "0DP"], rows)
+    for group in ("GRAG", "LPDN"):
+        if group in tables:
+            keys = [tuple(r) for r in tables[group][_KEYS].values[2:]]
+            dup = {k for k in keys if keys.count(k) > 1}
+            if dup:
+                k = sorted(dup)[0]
+                raise InputError(f"{group}: sample {k[0]!r} of sheet {k[5]!r} given twice: "
+                                 "AGS4 keys must be unique", field="sample")
     headings = {k: list(v.columns) for k, v in tables.items()}
     with atomic_path(path) as tmp:
         AGS4.dataframe_to_AGS4(tables, headings, str(tmp), warnings=False)
@@ -182,9 +207,14 @@ def write_ags(path, *, sieve_results=(), gs_results=(), project_id: str = "LABKI
 def check_ags(path, dictionary: str = "4.1.1") -> dict:
     """Errors found by python-ags4's checker (``{}`` when the file is valid; the checker's
     informational 'Summary of data' and FYI entries are dropped)."""
+    import contextlib
+    import io
+
     from python_ags4 import AGS4
 
-    errors = AGS4.check_file(str(path), standard_AGS4_dictionary=dictionary)
+    # The checker prints notes on stdout; keep stdout clean for --json.
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        errors = AGS4.check_file(str(path), standard_AGS4_dictionary=dictionary)
     return {k: v for k, v in errors.items()
             if k not in ("Metadata", "Summary of data", "FYI", "Warnings")}
 
@@ -227,10 +257,14 @@ def _num(text, *, path, group, heading, row):
 
 
 def _name(rec):
+    """LOCA_ID, then SAMP_ID when it differs, then SPEC_REF when not "1", joined by '/'."""
     loca, samp, spec = (str(rec.get(k, "")) for k in ("LOCA_ID", "SAMP_ID", "SPEC_REF"))
-    if samp in ("", loca) and spec in ("", "1"):
-        return loca
-    return "/".join(x for x in (loca, samp, spec) if x)
+    parts = [loca]
+    if samp not in ("", loca):
+        parts.append(samp)
+    if spec not in ("", "1"):
+        parts.append(spec)
+    return "/".join(parts)
 
 
 def read_ags(path) -> AgsData:
