@@ -1,0 +1,51 @@
+"""``labkit diagnose MEAS --model MODEL [--out DIR] [--json]``.
+
+Calibrates the model file's free parameters, measures each candidate effect's signature
+(DEM runs at its probe strength), and ranks the candidates: fitted strength with its
+interval, fraction of the remaining residual explained, delta-BIC, identifiability,
+confusable pairs and the condition that would separate them; or says "no effect needed"
+or "unexplained" with the condition the residual still follows.
+"""
+
+from __future__ import annotations
+
+from labkit.cli import validate as _v
+from labkit.cli._common import emit_json, out_dir
+from labkit.fileio import write_csv, write_json
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("diagnose", help="which physical effect the model misses",
+                              description=__doc__.split("\n\n")[1])
+    _v.add_run_options(p)
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from labkit.validation.workflow import validate
+
+    table, model = _v.load_inputs(args)
+    out = out_dir(args)
+    predict = _v.make_predictor(args)
+    result = validate(predict, model, table, seeds=_v._seeds(args.seeds),
+                      max_iter=args.max_iter)
+    d = result.diagnosis
+    write_csv(out / "diagnosis.csv", d.table())
+    write_json(out / "diagnosis.json", {**d.to_dict(), "calibration": result.summary()})
+    if args.json:
+        emit_json({**d.to_dict(), "calibration": result.summary()})
+    else:
+        s = result.summary()
+        print(f"calibrated: RMSE {s['rmse_deg']:.2f} deg, chi2 {s['chi2']:.1f} on {s['dof']} dof")
+        print(d.message)
+        for c in d.ranking:
+            r = c.as_row()
+            print(f"  {r['rank']}. {r['effect']:<22s} dBIC {r['delta_bic']:+8.1f}  explained "
+                  f"{100 * r['explained']:5.1f} %  identifiability {r['identifiability']:.2f}"
+                  f"  strength {r['strength']}  {r['note']}")
+        for c in d.confusions:
+            print("  " + c.advice())
+        print(f"written: {out / 'diagnosis.csv'}, {out / 'diagnosis.json'}")
+    return 0

@@ -1,0 +1,186 @@
+"""``labkit validate MEAS --model MODEL [--with EFFECT] [--out DIR] [--json]``.
+
+Runs (or reuses from the store) the DEM for every measurement row, calibrates the model
+file's free parameters, diagnoses the residuals against the candidate effects and writes
+the HTML report, figures and CSVs. ``--with EFFECT`` switches a candidate on (its
+strength becomes a calibrated parameter, starting where the last diagnosis put it) and
+the step is added to the history in the output folder.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from labkit.cli._common import add_common_options, emit_json, out_dir
+from labkit.errors import InputError
+
+__all__ = ["register", "run", "make_predictor", "add_run_options", "load_inputs"]
+
+
+def make_predictor(args):
+    """The predictor the command runs (the DEM; tests may replace this function)."""
+    from labkit.validation.engine import dem_predictor
+
+    store = args.store or str(Path(args.out) / "runs.sqlite")
+    return dem_predictor(store=store, scheduler=args.scheduler, workers=args.workers,
+                         progress=not args.json)
+
+
+def add_run_options(p) -> None:
+    """Options shared by validate and diagnose."""
+    p.add_argument("measurements", metavar="MEAS",
+                   help="measurement CSV: conditions, repose_deg (deg), optional "
+                        "repose_sd_deg (deg)")
+    p.add_argument("--model", required=True, metavar="MODEL",
+                   help="model file (TOML): set-up, effects, calibrated parameters, "
+                        "candidate effects")
+    p.add_argument("--repeatability", type=float, default=0.5, metavar="DEG",
+                   help="lab repeatability where repose_sd_deg is missing, deg (default 0.5)")
+    p.add_argument("--seeds", default=None, metavar="LIST",
+                   help="DEM seeds per row, comma separated (default: the model file's)")
+    p.add_argument("--store", default=None, metavar="PATH",
+                   help="SQLite store of DEM runs (default OUT/runs.sqlite); runs already "
+                        "there are reused")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="Dask scheduler address for the runs (default: local processes)")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="local worker processes (default: all cores)")
+    p.add_argument("--max-iter", type=int, default=6, metavar="N",
+                   help="most Gauss-Newton steps of the calibration (default 6)")
+    add_common_options(p)
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "validate", help="calibrate a DEM model on lab angles, report the error and "
+                         "diagnose the missing effect",
+        description=__doc__.split("\n\n")[1])
+    add_run_options(p)
+    p.add_argument("--with", dest="with_effects", action="append", default=[],
+                   metavar="EFFECT",
+                   help="switch a candidate effect on and calibrate its strength "
+                        "(repeatable; comma lists allowed)")
+    p.add_argument("--no-diagnose", action="store_true",
+                   help="skip the diagnosis (no signature runs)")
+    p.set_defaults(func=run)
+
+
+def _seeds(text):
+    if text is None:
+        return None
+    try:
+        seeds = [int(s) for s in str(text).split(",") if s.strip()]
+    except ValueError:
+        raise InputError(f"--seeds takes integers separated by commas, got {text!r}",
+                         field="--seeds") from None
+    if not seeds or any(s < 0 for s in seeds):
+        raise InputError("--seeds needs at least one integer >= 0", field="--seeds")
+    return seeds
+
+
+def load_inputs(args):
+    """The measurement table and model file of ``args`` (validated)."""
+    from labkit.validation.measurements import read_measurements
+    from labkit.validation.modelfile import read_model
+
+    if not (args.repeatability > 0):
+        raise InputError(f"--repeatability must be > 0 deg, got {args.repeatability}",
+                         field="--repeatability")
+    table = read_measurements(args.measurements, repeatability_deg=args.repeatability)
+    model = read_model(args.model)
+    return table, model
+
+
+def _effects(values) -> list[str]:
+    out = []
+    for v in values:
+        out += [x.strip() for x in v.split(",") if x.strip()]
+    return out
+
+
+def _strengths(diag) -> dict:
+    out = {}
+    if diag is None:
+        return out
+    for c in diag.ranking:
+        if c.levels == (None,):
+            out[c.name] = float(c.strength[0])
+        else:
+            out[c.name] = {str(lv): float(v) for lv, v in zip(c.levels, c.strength,
+                                                              strict=True)}
+    return out
+
+
+def run(args) -> int:
+    from labkit.validation.history import load_history, record_step, table_hash
+    from labkit.validation.modelfile import write_model
+    from labkit.validation.report import write_report
+    from labkit.validation.workflow import add_effects, validate
+
+    table, model = load_inputs(args)
+    out = out_dir(args)
+    th = table_hash(table.frame)
+    previous = load_history(out, th)
+    effects = _effects(args.with_effects)
+    # start each switched-on effect where the last diagnosis put it, and the other
+    # parameters where the last step left them (fewer DEM runs to converge)
+    starts: dict = {}
+    warm: dict = {}
+    for s in previous:
+        starts.update(s.get("strengths", {}))
+        warm.update(s.get("start_values", {}))
+    model = add_effects(model, effects, starts)
+    known = {p.name for p in model.calibrate}
+    model = model.with_start({k: v for k, v in warm.items() if k in known})
+    predict = make_predictor(args)
+    result = validate(predict, model, table, run_diagnosis=not args.no_diagnose,
+                      seeds=_seeds(args.seeds), max_iter=args.max_iter)
+    summ = result.summary()
+    step = {"effects": effects, "rmse_deg": summ["rmse_deg"], "mae_deg": summ["mae_deg"],
+            "bias_deg": summ["bias_deg"], "chi2": summ["chi2"], "dof": summ["dof"],
+            "parameters": summ["parameters"], "verdict": summ.get("verdict"),
+            "best": summ.get("best"), "message": summ.get("message"),
+            "strengths": _strengths(result.diagnosis),
+            "start_values": result.calibration.start_values(),
+            "runs": result.calibration.n_runs}
+    steps = record_step(out, step, th)
+    extra = {"measurements": args.measurements, "model": args.model}
+    if hasattr(predict, "stats"):
+        extra.update(predict.stats())
+    files = write_report(out, result, steps, title=f"Validation of {Path(args.model).name} "
+                         f"against {Path(args.measurements).name}", extra=extra)
+    files["model_used"] = str(write_model(model.with_start(result.calibration.start_values()),
+                                          out / "model_used.toml"))
+    if args.json:
+        doc = {"summary": summ, "steps": steps, "files": files, **extra}
+        if result.diagnosis is not None:
+            doc["diagnosis"] = result.diagnosis.to_dict()
+        emit_json(doc)
+    else:
+        print_summary(result, steps, files)
+    return 0
+
+
+def print_summary(result, steps, files, stream=None) -> None:
+    """Human summary: metrics, parameters, step path, diagnosis."""
+    stream = stream or sys.stdout
+    s = result.summary()
+    w = stream.write
+    w(f"effects added: {', '.join(result.effects) or 'none'}\n")
+    w(f"RMSE {s['rmse_deg']:.2f} deg  MAE {s['mae_deg']:.2f} deg  bias {s['bias_deg']:+.2f} deg"
+      f"  chi2 {s['chi2']:.1f}/{s['dof']}  rows disagreeing: {s['n_disagree']}/{s['n']}\n")
+    for lab, v in s["parameters"].items():
+        w(f"  {lab:<40s} {v:.4g} +- {s['parameter_se'][lab]:.2g}\n")
+    w("steps:\n")
+    for st in steps:
+        w(f"  {st['step']}  {st['label']:<40s} RMSE {st['rmse_deg']:.2f} deg\n")
+    if result.diagnosis is not None:
+        w(f"diagnosis: {result.diagnosis.message}\n")
+        for c in result.diagnosis.ranking:
+            r = c.as_row()
+            w(f"  {r['rank']}. {r['effect']:<22s} dBIC {r['delta_bic']:+8.1f}  explained "
+              f"{100 * r['explained']:5.1f} %  identifiability {r['identifiability']:.2f}"
+              f"  strength {r['strength']}\n")
+    if "report" in files:
+        w(f"report: {files['report']}\n")

@@ -1,0 +1,515 @@
+"""Which physical effect is the model missing? Linear diagnosis of calibrated residuals.
+
+Given the residuals of a calibrated model (measured - predicted, deg), the rows'
+uncertainties, the sensitivities of the predictions to the calibrated parameters
+(Jacobian ``J``) and, for each candidate effect, its *signature* ``S`` (how each row's
+predicted angle moves per unit of the effect's strength), :func:`diagnose` says which
+candidate explains the residual, how strongly, and whether the tests can tell it from
+the others. The linear algebra needs no DEM: :func:`measure_signatures` is the only
+function here that runs the model.
+
+Notes
+-----
+Everything is whitened by the rows' total uncertainty ``sigma_i`` (``r~ = r/sigma``,
+``J~ = J/sigma``, ``S~ = S/sigma``). With ``Q`` an orthonormal basis of the columns of
+``J~`` and ``P = I - Q Q^T``, the part of a signature that re-calibrating the existing
+parameters cannot absorb is ``A = P S~``, and of the residual ``r_perp = P r~``. For each
+candidate (``k`` strength values):
+
+* strength: ``beta = argmin ||r_perp - A beta||`` (least squares), covariance
+  ``(A^T A)^-1 max(1, chi2_c/dof)``; interval ``beta +- t(0.975, dof) se``;
+* explained fraction ``1 - chi2_c / ||r_perp||^2`` with ``chi2_c = ||r_perp - A beta||^2``;
+* ``delta-BIC = chi2_c - chi2_0 + k ln n`` (Schwarz 1978), chi2 in noise units, so a
+  candidate must buy more than ``ln n`` per parameter to rank; below
+  :data:`DELTA_BIC_STRONG` the evidence is "strong" (Kass & Raftery 1995);
+* identifiability ``||P S~||_F / ||S~||_F`` (1: untouched by the projection, 0: these tests
+  cannot tell it from a change of the calibrated parameters);
+* a candidate whose strength interval lies wholly outside its physical bounds
+  (``lower``, ``upper``) is implausible and ranked after the plausible ones;
+* a lower-ranked candidate ``b`` is confusable with ``a`` when ``b``'s projected
+  signatures can reproduce what ``a`` fitted: the cosine between ``A_a beta_a`` and the
+  span of ``A_b`` exceeds :data:`CONFUSABLE_COS`.
+
+The verdict is "no effect needed" when the calibrated model is consistent with the noise
+(chi-square p-value >= :data:`P_CONSISTENT`) and no candidate reaches
+:data:`DELTA_BIC_STRONG`; "effect" when the best candidate reaches it and leaves a residual
+consistent with the noise or explains at least :data:`EXPLAINED_ENOUGH` of it;
+"unexplained" otherwise, naming the condition the residual still follows most.
+
+References
+----------
+Schwarz, G. (1978) Estimating the dimension of a model. Ann. Stat. 6(2), 461-464,
+doi:10.1214/aos/1176344136.
+Kass, R. E., Raftery, A. E. (1995) Bayes factors. J. Am. Stat. Assoc. 90(430), 773-795,
+doi:10.1080/01621459.1995.10476572.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from labkit.errors import InputError
+from labkit.validation.fit import Calibration, Predictor, evaluate
+from labkit.validation.measurements import MeasurementTable
+from labkit.validation.modelfile import Candidate, ModelFile
+
+__all__ = ["Signature", "CandidateResult", "Confusion", "Diagnosis", "diagnose",
+           "measure_signatures", "covariate_association", "DELTA_BIC_STRONG",
+           "CONFUSABLE_COS", "P_CONSISTENT", "EXPLAINED_ENOUGH", "IDENTIFIABLE_MIN",
+           "DEFAULT_SEPARATORS"]
+
+#: delta-BIC at or below which a candidate is strong evidence (Kass & Raftery 1995: 6-10).
+DELTA_BIC_STRONG = -6.0
+#: Cosine of the smallest principal angle above which two candidates are confusable.
+CONFUSABLE_COS = 0.9
+#: Chi-square p-value at or above which residuals are consistent with the noise.
+P_CONSISTENT = 0.01
+#: Fraction of the remaining residual a candidate must explain to be named when the
+#: residual left after it is still above the noise.
+EXPLAINED_ENOUGH = 0.75
+#: Identifiability below which a candidate is reported as invisible to these tests.
+IDENTIFIABLE_MIN = 0.15
+
+#: Conditions that set each known effect apart from its look-alikes (where it acts).
+DEFAULT_SEPARATORS = {
+    "rolling_resistance": ("balls_per_clump", "sphericity", "roundness"),
+    "base_friction": ("base_material", "sample_mass_g"),
+    "cohesion": ("d50_mm", "grading", "moisture"),
+    "friction": ("base_material", "balls_per_clump"),
+    "balls_per_clump": ("roundness", "balls_per_clump"),
+}
+
+
+@dataclass(frozen=True)
+class Signature:
+    """d(predicted angle)/d(strength) of one candidate, deg per unit, per row.
+
+    ``matrix`` is (rows x k): one column per label of the candidate's ``per`` column,
+    one column for a global candidate. ``se`` is the standard error from the seeds.
+    """
+
+    name: str
+    param: str
+    off: float
+    probe: float
+    levels: tuple
+    matrix: np.ndarray
+    se: np.ndarray
+    separate_by: tuple = ()
+    lower: float = -math.inf
+    upper: float = math.inf
+
+    @property
+    def noise_ratio(self) -> float:
+        """||se|| / ||signature|| (0: exact; near 1: the probe is lost in seed noise)."""
+        s = float(np.linalg.norm(self.matrix))
+        return float(np.linalg.norm(self.se)) / s if s > 0 else math.inf
+
+
+@dataclass(frozen=True)
+class CandidateResult:
+    """The diagnosis of one candidate (strengths in the parameter's own units)."""
+
+    name: str
+    param: str
+    levels: tuple
+    strength: np.ndarray        # off + beta, per level
+    strength_lo: np.ndarray
+    strength_hi: np.ndarray
+    beta_se: np.ndarray
+    explained: float
+    delta_bic: float
+    chi2_after: float
+    p_after: float
+    identifiability: float
+    noise_ratio: float
+    rank: int = 0
+    note: str = ""
+    plausible: bool = True
+
+    def as_row(self) -> dict:
+        one = len(self.levels) == 1
+        fmt = (lambda a: float(a[0])) if one else (
+            lambda a: ";".join(f"{lv}={v:.4g}" for lv, v in zip(self.levels, a, strict=True)))
+        return {"rank": self.rank, "effect": self.name, "param": self.param,
+                "strength": fmt(self.strength), "strength_lo": fmt(self.strength_lo),
+                "strength_hi": fmt(self.strength_hi), "explained": self.explained,
+                "delta_bic": self.delta_bic, "identifiability": self.identifiability,
+                "signature_noise_ratio": self.noise_ratio, "plausible": self.plausible,
+                "note": self.note}
+
+
+@dataclass(frozen=True)
+class Confusion:
+    """Two candidates these tests cannot tell apart, and what would."""
+
+    a: str
+    b: str
+    cosine: float
+    separate_by: tuple
+
+    def advice(self) -> str:
+        if self.separate_by:
+            return (f"{self.a} and {self.b} move the angles alike here (cos {self.cosine:.2f});"
+                    f" tests varying {', '.join(self.separate_by)} would separate them")
+        return (f"{self.a} and {self.b} move the angles alike here (cos {self.cosine:.2f}); "
+                "no condition known to separate them")
+
+
+@dataclass(frozen=True)
+class Diagnosis:
+    """Ranked candidates and the verdict.
+
+    ``verdict`` is ``"effect"`` (``best`` names it), ``"no effect needed"`` or
+    ``"unexplained"`` (``follows`` names the condition the residual still follows).
+    """
+
+    verdict: str
+    best: str | None
+    ranking: tuple[CandidateResult, ...]
+    confusions: tuple[Confusion, ...]
+    chi2: float
+    dof: int
+    p_value: float
+    follows: dict | None
+    message: str
+    association: tuple = field(default=())
+
+    def table(self) -> pd.DataFrame:
+        return pd.DataFrame([c.as_row() for c in self.ranking])
+
+    def confusable_with(self, name: str) -> list[str]:
+        return [c.b if c.a == name else c.a for c in self.confusions if name in (c.a, c.b)]
+
+    def result(self, name: str) -> CandidateResult:
+        for c in self.ranking:
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+    def to_dict(self) -> dict:
+        return {"verdict": self.verdict, "best": self.best, "message": self.message,
+                "chi2": self.chi2, "dof": self.dof, "p_value": self.p_value,
+                "follows": self.follows,
+                "ranking": [c.as_row() for c in self.ranking],
+                "confusable": [{"a": c.a, "b": c.b, "cosine": c.cosine,
+                                "separate_by": list(c.separate_by), "advice": c.advice()}
+                               for c in self.confusions],
+                "association": list(self.association)}
+
+
+def _orth(m: np.ndarray, tol: float = 1e-10) -> np.ndarray:
+    if m.size == 0 or m.shape[1] == 0:
+        return np.zeros((m.shape[0], 0))
+    u, s, _ = np.linalg.svd(m, full_matrices=False)
+    if s.size == 0 or s[0] == 0:
+        return np.zeros((m.shape[0], 0))
+    return u[:, s > tol * s[0]]
+
+
+def covariate_association(residual: np.ndarray, covariates: pd.DataFrame) -> list[dict]:
+    """How strongly the residual follows each condition column, strongest first.
+
+    Numeric columns with more than two values: Pearson correlation (p-value of the
+    t test); labels or two-valued columns: one-way ANOVA (F test), with the correlation
+    ratio eta as the strength. Constant columns are skipped.
+
+    >>> r = np.array([-1.0, -0.5, 0.5, 1.0])
+    >>> out = covariate_association(r, pd.DataFrame({"h": [1, 2, 3, 4], "c": list("abab")}))
+    >>> out[0]["covariate"], round(out[0]["strength"], 3)
+    ('h', 0.99)
+    """
+    out = []
+    r = np.asarray(residual, float)
+    for col in covariates.columns:
+        x = covariates[col]
+        if x.nunique() < 2:
+            continue
+        numeric = pd.api.types.is_numeric_dtype(x) and x.nunique() > 2
+        if numeric:
+            xv = x.to_numpy(float)
+            if np.std(r) == 0:
+                continue
+            rho, p = stats.pearsonr(xv, r)
+            out.append({"covariate": col, "test": "pearson", "strength": abs(float(rho)),
+                        "signed": float(rho), "p_value": float(p)})
+        else:
+            groups = [r[(x.astype(str) == g).to_numpy()] for g in sorted(x.astype(str).unique())]
+            if any(len(g) == 0 for g in groups) or sum(len(g) for g in groups) <= len(groups):
+                continue
+            ss_tot = float(np.sum((r - r.mean()) ** 2))
+            ss_between = float(sum(len(g) * (g.mean() - r.mean()) ** 2 for g in groups))
+            eta = math.sqrt(ss_between / ss_tot) if ss_tot > 0 else 0.0
+            with np.errstate(all="ignore"):
+                f, p = stats.f_oneway(*groups)
+            p = float(p) if np.isfinite(p) else 1.0
+            out.append({"covariate": col, "test": "anova", "strength": eta,
+                        "signed": eta, "p_value": p})
+    out.sort(key=lambda d: (d["p_value"], -d["strength"]))
+    return out
+
+
+def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
+             covariates: pd.DataFrame | None = None, *,
+             separators: dict | None = None) -> Diagnosis:
+    """Rank candidate effects by how well their projected signatures explain the residual.
+
+    Parameters
+    ----------
+    residual : (n,) array
+        Measured minus predicted angle of the calibrated model, deg.
+    sigma : (n,) array
+        Total standard uncertainty of each residual, deg.
+    jacobian : (n, p) array
+        Sensitivities of the predictions to the calibrated parameters, deg per unit.
+    signatures : sequence of Signature
+        The candidates.
+    covariates : DataFrame, optional
+        Condition columns (for "unexplained" and for the separating conditions).
+    separators : dict, optional
+        Effect name -> conditions that set it apart (defaults: :data:`DEFAULT_SEPARATORS`
+        plus each signature's ``separate_by``).
+
+    Returns
+    -------
+    Diagnosis
+
+    Examples
+    --------
+    Residual made of 2 units of a signature that friction (a constant shift) cannot absorb:
+
+    >>> x = np.array([-1.5, -0.5, 0.5, 1.5])
+    >>> sig = Signature("tilt", "t", 0.0, 1.0, (None,), x[:, None], np.zeros((4, 1)))
+    >>> d = diagnose(2 * x, np.ones(4), np.ones((4, 1)), [sig])
+    >>> d.verdict, d.best, round(float(d.ranking[0].strength[0]), 6)
+    ('effect', 'tilt', 2.0)
+    """
+    r = np.asarray(residual, float)
+    sig = np.asarray(sigma, float)
+    n = r.size
+    jac = np.asarray(jacobian, float).reshape(n, -1)
+    q = _orth(jac / sig[:, None])
+    p = q.shape[1]
+
+    def proj(m):
+        return m - q @ (q.T @ m)
+
+    rw = r / sig
+    r_perp = proj(rw)
+    chi2_0 = float(rw @ rw)
+    dof0 = max(n - p, 1)
+    p0 = float(stats.chi2.sf(chi2_0, dof0))
+    seps = dict(DEFAULT_SEPARATORS)
+    if separators:
+        seps.update(separators)
+    results = []
+    projected = {}
+    for s in signatures:
+        sw = np.asarray(s.matrix, float).reshape(n, -1) / sig[:, None]
+        a = proj(sw)
+        k = a.shape[1]
+        norm_raw = float(np.linalg.norm(sw))
+        ident = float(np.linalg.norm(a)) / norm_raw if norm_raw > 0 else 0.0
+        projected[s.name] = a
+        if s.separate_by:
+            seps[s.name] = tuple(s.separate_by)
+        used = np.any(np.abs(a) > 1e-12 * max(norm_raw, 1e-300), axis=0)
+        beta = np.zeros(k)
+        cov = np.full((k, k), np.inf)
+        if used.any() and ident > 1e-9:
+            au = a[:, used]
+            bu, *_ = np.linalg.lstsq(au, r_perp, rcond=1e-10)
+            beta[used] = bu
+            res = r_perp - a @ beta
+            chi2_c = float(res @ res)
+            dof_c = n - p - int(used.sum())
+            scale = max(1.0, chi2_c / dof_c) if dof_c > 0 else 1.0
+            cu = np.linalg.pinv(au.T @ au) * scale
+            cov = np.full((k, k), np.inf)
+            cov[np.ix_(used, used)] = cu
+        else:
+            chi2_c = float(r_perp @ r_perp)
+            dof_c = n - p
+        se = np.sqrt(np.clip(np.diag(cov), 0, None))
+        tq = float(stats.t.ppf(0.975, max(dof_c, 1)))
+        rp2 = float(r_perp @ r_perp)
+        explained = 1.0 - chi2_c / rp2 if rp2 > 0 else 0.0
+        kk = int(used.sum())
+        dbic = chi2_c - chi2_0 + kk * math.log(n)
+        p_after = float(stats.chi2.sf(chi2_c, max(dof_c, 1)))
+        strength = s.off + beta
+        lo_i, hi_i = strength - tq * se, strength + tq * se
+        plausible = bool(np.all((hi_i >= s.lower) & (lo_i <= s.upper)))
+        note = ""
+        if not plausible:
+            note = (f"fitted strength outside its physical range [{s.lower:g}, {s.upper:g}]: "
+                    "not this effect")
+        elif ident < IDENTIFIABLE_MIN:
+            note = ("invisible to these tests: the calibrated parameters absorb its signature"
+                    + _vary(seps.get(s.name, ()), covariates))
+        elif s.noise_ratio > 0.5:
+            note = "signature noisy (raise probe strength or seeds)"
+        results.append(CandidateResult(
+            name=s.name, param=s.param, levels=tuple(s.levels), strength=strength,
+            strength_lo=lo_i, strength_hi=hi_i, beta_se=se, plausible=plausible,
+            explained=float(explained), delta_bic=float(dbic), chi2_after=chi2_c,
+            p_after=p_after, identifiability=ident, noise_ratio=float(s.noise_ratio),
+            note=note))
+    results.sort(key=lambda c: (not c.plausible or c.identifiability < IDENTIFIABLE_MIN,
+                                c.delta_bic))
+    results = [CandidateResult(**{**c.__dict__, "rank": i + 1}) for i, c in enumerate(results)]
+    confusions = []
+    names = [c.name for c in results if c.identifiability >= IDENTIFIABLE_MIN and c.plausible]
+    offs = {sg.name: sg.off for sg in signatures}
+    by_name = {c.name: c for c in results}
+    for i, a in enumerate(names):
+        fitted = projected[a] @ np.nan_to_num(by_name[a].strength - offs[a])
+        nf = float(np.linalg.norm(fitted))
+        if nf == 0:
+            continue
+        for b in names[i + 1:]:
+            qb = _orth(projected[b])
+            if qb.shape[1] == 0:
+                continue
+            cos = float(np.linalg.norm(qb.T @ fitted)) / nf
+            if cos >= CONFUSABLE_COS:
+                sa, sb = set(seps.get(a, ())), set(seps.get(b, ()))
+                cand = sorted(sa ^ sb) or sorted(sa | sb)
+                confusions.append(Confusion(a=a, b=b, cosine=cos,
+                                            separate_by=_prefer_unvaried(cand, covariates)))
+    assoc_base = covariate_association(r, covariates) if covariates is not None else []
+    best = results[0] if results else None
+    strong = best is not None and best.identifiability >= IDENTIFIABLE_MIN and \
+        best.plausible and best.delta_bic <= DELTA_BIC_STRONG
+    follows = None
+    if p0 >= P_CONSISTENT and not strong:
+        verdict, name = "no effect needed", None
+        msg = (f"no effect needed: the calibrated model fits within the noise "
+               f"(chi2 {chi2_0:.1f} on {dof0} dof, p = {p0:.2f})"
+               + (f"; best candidate {best.name} delta-BIC {best.delta_bic:+.1f}" if best else ""))
+    elif strong and (best.p_after >= P_CONSISTENT or best.explained >= EXPLAINED_ENOUGH):
+        verdict, name = "effect", best.name
+        lv = _strength_text(best)
+        msg = (f"missing effect: {best.name} ({best.param} = {lv}), explains "
+               f"{100 * best.explained:.0f} % of the residual the calibration leaves, "
+               f"delta-BIC {best.delta_bic:+.1f}")
+        conf = [c for c in confusions if best.name in (c.a, c.b)]
+        if conf:
+            msg += "; " + "; ".join(c.advice() for c in conf)
+    else:
+        verdict, name = "unexplained", None
+        after = r_perp if best is None or not strong else \
+            r_perp - projected[best.name] @ (best.strength - _off(signatures, best.name))
+        assoc = covariate_association(after * sig, covariates) if covariates is not None else []
+        follows = assoc[0] if assoc else None
+        msg = (f"unexplained: the residual is above the noise (chi2 {chi2_0:.1f} on {dof0} "
+               f"dof, p = {p0:.2g}) and no candidate explains it")
+        if best is not None:
+            msg += (f" (best: {best.name}, {100 * best.explained:.0f} % explained, "
+                    f"delta-BIC {best.delta_bic:+.1f})")
+        if follows:
+            msg += (f"; it still follows {follows['covariate']} ({follows['test']} "
+                    f"{follows['signed']:+.2f}, p = {follows['p_value']:.2g})")
+    return Diagnosis(verdict=verdict, best=name, ranking=tuple(results),
+                     confusions=tuple(confusions), chi2=chi2_0, dof=dof0, p_value=p0,
+                     follows=follows, message=msg, association=tuple(assoc_base))
+
+
+def _off(signatures, name):
+    for s in signatures:
+        if s.name == name:
+            return s.off
+    return 0.0
+
+
+def _strength_text(c: CandidateResult) -> str:
+    parts = []
+    for lv, v, lo, hi in zip(c.levels, c.strength, c.strength_lo, c.strength_hi, strict=True):
+        txt = f"{v:.3g} [{lo:.3g}, {hi:.3g}]"
+        parts.append(txt if lv is None else f"{lv}: {txt}")
+    return "; ".join(parts)
+
+
+def _prefer_unvaried(cands, covariates) -> tuple:
+    """Separating conditions, those the current design does not vary first."""
+    if covariates is None:
+        return tuple(cands)
+    def varied(c):
+        return c in covariates.columns and covariates[c].nunique() > 1
+    return tuple(sorted(cands, key=lambda c: (varied(c), c)))
+
+
+def _vary(conds, covariates) -> str:
+    conds = _prefer_unvaried(list(conds), covariates)
+    return f"; vary {', '.join(conds)} to see it" if conds else ""
+
+
+def measure_signatures(predict: Predictor, model: ModelFile, table: MeasurementTable,
+                       calibration: Calibration, *,
+                       seeds: Sequence[int] | None = None,
+                       candidates: Sequence[Candidate] | None = None) -> list[Signature]:
+    """Run each candidate switched on at its probe strength at the calibrated point.
+
+    One batch of ``rows x seeds`` runs per candidate (all labels of a per-column candidate
+    at once, as they act on disjoint rows); the runs of the calibrated model are the
+    "off" side (the candidate's ``off`` value must be equivalent to its absence), with
+    the same seeds (common random numbers).
+    """
+    param = calibration.param
+    seeds = tuple(calibration.seeds if seeds is None else seeds)
+    if tuple(seeds) != tuple(calibration.seeds):
+        off_runs = evaluate(predict, param, calibration.theta, seeds)
+    else:
+        off_runs = calibration.runs
+    out = []
+    for c in (model.candidates if candidates is None else candidates):
+        cfgs = param.configs(calibration.theta)
+        for cfg in cfgs:
+            cfg.update(c.enable)
+            cfg[c.param] = c.probe
+        on = np.asarray(predict(cfgs, list(seeds)), float)
+        if isinstance(c.off, str):
+            base_cfgs = param.configs(calibration.theta)
+            try:
+                off_i = np.array([float(cfg[c.off]) for cfg in base_cfgs])
+            except KeyError:
+                raise InputError(f"candidate '{c.name}': off = '{c.off}' is not a parameter "
+                                 "set in the model", file=model.source,
+                                 field="candidates.off") from None
+        else:
+            off_i = np.full(len(cfgs), float(c.off))
+        if np.any(off_i == c.probe):
+            raise InputError(f"candidate '{c.name}': probe {c.probe} equals its off value",
+                             file=model.source, field="candidates.probe")
+        d = (on - off_runs) / (c.probe - off_i)[:, None]
+        mean = d.mean(axis=1)
+        se = d.std(axis=1, ddof=1) / math.sqrt(d.shape[1]) if d.shape[1] > 1 else \
+            np.zeros_like(mean)
+        if c.per is None:
+            levels = (None,)
+            mat, sem = mean[:, None], se[:, None]
+        else:
+            if c.per not in table.frame.columns:
+                raise InputError(f"candidate '{c.name}' acts per '{c.per}' but the "
+                                 "measurements have no such column", file=table.source,
+                                 field=c.per)
+            labs = table.frame[c.per].astype(str).tolist()
+            levels = tuple(sorted(set(labs)))
+            mat = np.zeros((len(mean), len(levels)))
+            sem = np.zeros_like(mat)
+            for k, lv in enumerate(levels):
+                m = np.array([x == lv for x in labs])
+                mat[m, k] = mean[m]
+                sem[m, k] = se[m]
+        out.append(Signature(name=c.name, param=c.param, off=float(np.mean(off_i)),
+                             probe=c.probe,
+                             levels=levels, matrix=mat, se=sem, separate_by=c.separate_by,
+                             lower=c.lower, upper=c.upper))
+    return out
+

@@ -1,0 +1,96 @@
+"""The DEM predictor: flat configurations -> angles of repose by :mod:`labkit.simulate`.
+
+This is the only module of :mod:`labkit.validation` that knows the DEM; the calibration
+and the diagnosis see a plain callable (:data:`labkit.validation.fit.Predictor`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from labkit.errors import ComputationError, InputError
+
+__all__ = ["DemPredictor", "dem_predictor"]
+
+
+@dataclass
+class DemPredictor:
+    """Callable ``predict(configs, seeds)`` running the virtual repose test.
+
+    Parameters
+    ----------
+    store : path or RunStore, optional
+        SQLite store of runs; a run already there is reused (same configuration, code
+        version and seed), so signatures and sensitivities shared between analyses are
+        computed once.
+    scheduler : str, optional
+        Dask scheduler address; default a local process pool.
+    workers : int, optional
+        Local processes (1 = in this process, needed for effects registered at run time).
+    progress : bool
+        Progress bar over runs (stderr).
+
+    Attributes ``runs_new``, ``runs_cached`` and ``wall_s`` count what it did.
+    """
+
+    store: object = None
+    scheduler: object = None
+    workers: int | None = None
+    progress: bool = True
+    runs_new: int = 0
+    runs_cached: int = 0
+    wall_s: float = 0.0
+
+    def __call__(self, configs, seeds) -> np.ndarray:
+        from labkit.simulate.config import ReposeConfig
+        from labkit.simulate.runner import run_many
+
+        cfgs = []
+        for i, flat in enumerate(configs):
+            try:
+                cfgs.append(ReposeConfig().with_params(_clean(flat)))
+            except InputError as exc:
+                raise InputError(f"configuration of row {i + 1}: {exc.message}",
+                                 field=exc.field) from None
+        t0 = time.perf_counter()
+        runs = run_many(cfgs, list(seeds), scheduler=self.scheduler, store=self.store,
+                        progress=self.progress, workers=self.workers)
+        self.wall_s += time.perf_counter() - t0
+        for r in runs:
+            if r.cached:
+                self.runs_cached += 1
+            else:
+                self.runs_new += 1
+        out = np.array([r.mean_deg for r in runs], float).reshape(len(cfgs), len(seeds))
+        bad = np.argwhere(~np.isfinite(out))
+        if bad.size:
+            i, s = bad[0]
+            run = runs[i * len(seeds) + s]
+            raise ComputationError(f"no angle for {cfgs[i].label()} seed {seeds[s]}: "
+                                   + "; ".join(run.warnings))
+        return out
+
+    def stats(self) -> dict:
+        return {"runs_new": self.runs_new, "runs_cached": self.runs_cached,
+                "dem_wall_s": self.wall_s}
+
+
+def _clean(flat: dict) -> dict:
+    out = {}
+    for k, v in flat.items():
+        if hasattr(v, "item"):
+            v = v.item()
+        if k == "balls_per_clump" or k == "particle_count":
+            v = int(round(float(v)))
+        elif k.startswith("effects.") and isinstance(v, int):
+            v = float(v)
+        out[k] = v
+    return out
+
+
+def dem_predictor(*, store=None, scheduler=None, workers=None, progress=True) -> DemPredictor:
+    """A :class:`DemPredictor` (see there)."""
+    return DemPredictor(store=store, scheduler=scheduler, workers=workers, progress=progress)

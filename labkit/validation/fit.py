@@ -1,0 +1,375 @@
+"""Calibration of the model's free parameters against all measurement rows at once.
+
+The model is reached only through a *predictor*, a callable
+
+    ``predict(configs, seeds) -> ndarray of shape (len(configs), len(seeds))``
+
+that returns the predicted angle of repose (deg) of each flat configuration (dotted
+names, see :mod:`labkit.validation.modelfile`) for each seed. The DEM predictor is
+:func:`labkit.validation.dem.dem_predictor`; tests use exact analytic ones.
+
+Method: weighted Gauss-Newton with finite-difference sensitivities. Every seed is run
+at the base point and at each perturbed point (common random numbers), so a
+sensitivity is the mean of per-seed differences and its standard error is their spread.
+All labels of a per-column parameter are perturbed in one batch because they act on
+disjoint rows.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from labkit.errors import ComputationError, InputError
+from labkit.validation.measurements import MeasurementTable
+from labkit.validation.modelfile import ModelFile
+
+__all__ = ["Predictor", "Parameterization", "Calibration", "calibrate", "evaluate", "run_predictor",
+           "metrics"]
+
+Predictor = Callable[[list[dict], Sequence[int]], np.ndarray]
+
+
+@dataclass(frozen=True)
+class Parameterization:
+    """The free parameters of ``model`` laid out as a vector for ``table``'s rows.
+
+    Column ``j`` is parameter ``names[j]`` at label ``levels[j]`` (``None`` for a global
+    parameter); ``masks[j]`` marks the rows it acts on.
+    """
+
+    names: tuple[str, ...]
+    levels: tuple
+    masks: np.ndarray          # (p, n) bool
+    start: np.ndarray
+    step: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    base: tuple                # per row: flat configuration without the free parameters
+
+    @classmethod
+    def build(cls, model: ModelFile, table: MeasurementTable) -> Parameterization:
+        rows = table.frame.to_dict("records")
+        fixed = model.fixed_config()
+        base = []
+        for i, row in enumerate(rows):
+            try:
+                cfg = dict(fixed)
+                cfg.update(model.row_config(row))
+            except InputError as exc:
+                raise InputError(exc.message, file=table.source, row=i + 1,
+                                 field=exc.field) from None
+            base.append(cfg)
+        names, levels, masks, start, step, lo, hi = [], [], [], [], [], [], []
+        n = len(rows)
+        for p in model.calibrate:
+            if p.per is None:
+                labs = [None]
+            else:
+                if p.per not in table.frame.columns:
+                    raise InputError(f"parameter '{p.name}' is calibrated per '{p.per}' but "
+                                     "the measurements have no such column",
+                                     file=table.source, field=p.per)
+                labs = sorted(table.frame[p.per].astype(str).unique())
+            for lab in labs:
+                m = (np.ones(n, bool) if lab is None
+                     else (table.frame[p.per].astype(str) == lab).to_numpy())
+                names.append(p.name)
+                levels.append(lab)
+                masks.append(m)
+                start.append(p.start_for(lab))
+                step.append(p.step)
+                lo.append(p.lower)
+                hi.append(p.upper)
+        return cls(names=tuple(names), levels=tuple(levels),
+                   masks=np.array(masks, bool).reshape(len(names), n),
+                   start=np.array(start, float), step=np.array(step, float),
+                   lower=np.array(lo, float), upper=np.array(hi, float), base=tuple(base))
+
+    @property
+    def labels(self) -> list[str]:
+        """Printable names, ``name[label]`` for per-column parameters."""
+        return [n if lv is None else f"{n}[{lv}]" for n, lv in zip(self.names, self.levels,
+                                                                  strict=True)]
+
+    def configs(self, theta: np.ndarray, rows=None) -> list[dict]:
+        """Flat configuration of each row (or of the rows in ``rows``) at ``theta``."""
+        idx = range(len(self.base)) if rows is None else rows
+        out = []
+        for i in idx:
+            cfg = dict(self.base[i])
+            for j in range(len(self.names)):
+                if self.masks[j, i]:
+                    cfg[self.names[j]] = float(theta[j])
+            out.append(cfg)
+        return out
+
+    def clip(self, theta: np.ndarray) -> np.ndarray:
+        return np.minimum(np.maximum(theta, self.lower), self.upper)
+
+    def groups(self) -> list[np.ndarray]:
+        """Column indices that can be perturbed together (same parameter, disjoint rows)."""
+        out: dict[str, list[int]] = {}
+        for j, n in enumerate(self.names):
+            out.setdefault(n, []).append(j)
+        return [np.array(v) for v in out.values()]
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Result of :func:`calibrate` (angles in deg; residual = measured - predicted).
+
+    ``jacobian[i, j]`` is d(predicted angle of row i)/d(parameter j), deg per unit,
+    with its standard error ``jacobian_se`` from the seed-to-seed spread of the
+    per-seed differences.
+    """
+
+    labels: tuple[str, ...]
+    theta: np.ndarray
+    se: np.ndarray
+    cov: np.ndarray
+    runs: np.ndarray            # (n, seeds) predicted angles at theta
+    predicted: np.ndarray       # mean over seeds
+    spread: np.ndarray          # seed-to-seed standard deviation per row
+    model_se: np.ndarray        # standard error of the mean prediction used in the weights
+    sigma_total: np.ndarray     # sqrt(measurement sd^2 + model_se^2)
+    residual: np.ndarray
+    jacobian: np.ndarray
+    jacobian_se: np.ndarray
+    chi2: float
+    dof: int
+    iterations: int
+    n_runs: int
+    converged: bool
+    chi2_path: tuple = ()
+    warnings: tuple = ()
+    seeds: tuple = ()
+    param: Parameterization | None = field(default=None, repr=False)
+
+    @property
+    def params(self) -> dict:
+        """Calibrated value per label."""
+        return {lab: float(v) for lab, v in zip(self.labels, self.theta, strict=True)}
+
+    def start_values(self) -> dict:
+        """Calibrated values as ``ModelFile.with_start`` takes them (name -> value, or
+        name -> {label: value})."""
+        out: dict = {}
+        for name, lv, v in zip(self.param.names, self.param.levels, self.theta, strict=True):
+            if lv is None:
+                out[name] = float(v)
+            else:
+                out.setdefault(name, {})[lv] = float(v)
+        return out
+
+    def table(self) -> pd.DataFrame:
+        """One row per calibrated value with its standard error."""
+        return pd.DataFrame({"parameter": list(self.labels), "value": self.theta,
+                             "se": self.se})
+
+
+def metrics(measured: np.ndarray, predicted: np.ndarray) -> dict:
+    """RMSE, MAE and bias (mean of predicted - measured), deg.
+
+    >>> metrics(np.array([30.0, 32.0]), np.array([31.0, 31.0]))
+    {'rmse_deg': 1.0, 'mae_deg': 1.0, 'bias_deg': 0.0, 'n': 2}
+    """
+    d = np.asarray(predicted, float) - np.asarray(measured, float)
+    return {"rmse_deg": float(np.sqrt(np.mean(d**2))), "mae_deg": float(np.mean(np.abs(d))),
+            "bias_deg": float(np.mean(d)), "n": int(d.size)}
+
+
+def run_predictor(predict: Predictor, configs: list[dict], seeds) -> np.ndarray:
+    out = np.asarray(predict(configs, list(seeds)), float)
+    if out.shape != (len(configs), len(seeds)):
+        raise ComputationError(f"predictor returned shape {out.shape}, expected "
+                               f"{(len(configs), len(seeds))}")
+    if not np.all(np.isfinite(out)):
+        raise ComputationError("predictor returned a non-finite angle")
+    return out
+
+
+def _model_se(runs: np.ndarray, model_sd: float | None) -> tuple[np.ndarray, np.ndarray]:
+    """Per-row seed spread and the standard error of the mean used in the weights.
+
+    The seed variance is pooled over rows (two seeds per row give a poor variance each).
+    """
+    n, s = runs.shape
+    if s > 1:
+        spread = runs.std(axis=1, ddof=1)
+        pooled = math.sqrt(float(np.mean(spread**2)))
+    else:
+        spread = np.full(n, np.nan)
+        pooled = 0.0 if model_sd is None else float(model_sd)
+    if model_sd is not None and s > 1:
+        pooled = max(pooled, float(model_sd))
+    return spread, np.full(n, pooled / math.sqrt(s))
+
+
+def evaluate(predict: Predictor, param: Parameterization, theta: np.ndarray, seeds,
+             rows=None) -> np.ndarray:
+    """Predicted angles (rows x seeds) at ``theta``."""
+    return run_predictor(predict, param.configs(theta, rows), seeds)
+
+
+def _jacobian(predict, param, theta, runs0, seeds):
+    n = len(param.base)
+    p = len(param.names)
+    jac = np.zeros((n, p))
+    jse = np.zeros((n, p))
+    count = 0
+    for grp in param.groups():
+        t = theta.copy()
+        h = np.empty(len(grp))
+        for k, j in enumerate(grp):
+            hj = param.step[j]
+            if theta[j] + hj > param.upper[j]:
+                hj = -hj
+            h[k] = hj
+            t[j] = theta[j] + hj
+        rows = np.flatnonzero(param.masks[grp].any(axis=0))
+        pert = evaluate(predict, param, t, seeds, rows)
+        count += pert.size
+        for k, j in enumerate(grp):
+            sel = np.flatnonzero(param.masks[j][rows])
+            d = (pert[sel] - runs0[rows[sel]]) / h[k]
+            jac[rows[sel], j] = d.mean(axis=1)
+            if d.shape[1] > 1:
+                jse[rows[sel], j] = d.std(axis=1, ddof=1) / math.sqrt(d.shape[1])
+    return jac, jse, count
+
+
+def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
+              seeds: Sequence[int] | None = None, max_iter: int = 6,
+              model_sd_deg: float | None = None, tol: float = 0.05) -> Calibration:
+    """Fit the model's ``[[calibrate]]`` parameters to all rows (weighted Gauss-Newton).
+
+    Parameters
+    ----------
+    predict : Predictor
+        ``predict(configs, seeds) -> (n, seeds)`` angles, deg.
+    model : ModelFile
+        Set-up, effects and free parameters (with start, step, bounds).
+    table : MeasurementTable
+        The measurements (angle, sd, conditions).
+    seeds : sequence of int, optional
+        Seeds run for every configuration (the model's ``seeds`` by default).
+    max_iter : int
+        Most Gauss-Newton steps; each costs ``rows x seeds x (1 + parameters)`` runs.
+    model_sd_deg : float, optional
+        Floor on the seed-to-seed sd of one run, deg (needed with one seed).
+    tol : float
+        Stop when every step is below ``tol`` times the parameter's finite-difference
+        step, or chi-square falls by less than ``tol`` (in noise units).
+
+    Returns
+    -------
+    Calibration
+
+    Notes
+    -----
+    Weights are ``1/sigma_i^2`` with ``sigma_i^2 = s_i^2 + s_model^2/S`` (measurement sd
+    ``s_i``, pooled seed sd ``s_model``, ``S`` seeds). The step is Levenberg-Marquardt's,
+    ``(J^T W^2 J + lambda diag(J^T W^2 J)) dtheta = J^T W^2 r`` (Marquardt 1963,
+    doi:10.1137/0111030), with ``lambda`` raised tenfold when chi-square rises (at most
+    three tries a step), clipped to the bounds. The covariance is ``(J^T W^2 J)^-1``
+    times ``max(1, chi2/dof)`` (the Birge ratio, so an underfitting model widens its
+    intervals). The Jacobian reported is the one of the last step (the parameters moved by
+    less than its tolerance since).
+    """
+    seeds = tuple(model.seeds if seeds is None else seeds)
+    param = Parameterization.build(model, table)
+    y, s_meas = table.y, table.sigma
+    n, p = len(y), len(param.names)
+    theta = param.clip(param.start.copy())
+    runs = evaluate(predict, param, theta, seeds)
+    n_runs = runs.size
+    warnings: list[str] = []
+
+    def chi2_of(r):
+        spread, mse = _model_se(r, model_sd_deg)
+        sig = np.sqrt(s_meas**2 + mse**2)
+        res = y - r.mean(axis=1)
+        return float(np.sum((res / sig) ** 2)), sig
+
+    chi2, sig = chi2_of(runs)
+    path = [chi2]
+    jac = np.zeros((n, p))
+    jse = np.zeros((n, p))
+    converged = p == 0
+    it = 0
+    lam = 1e-3
+    while p and it < max_iter:
+        it += 1
+        jac, jse, cnt = _jacobian(predict, param, theta, runs, seeds)
+        n_runs += cnt
+        jw = jac / sig[:, None]
+        rw = (y - runs.mean(axis=1)) / sig
+        if np.linalg.matrix_rank(jw) < p:
+            dead = [param.labels[j] for j in range(p) if not np.any(jw[:, j])]
+            warnings.append("sensitivity matrix is rank deficient"
+                            + (f" (no effect of {dead})" if dead else "")
+                            + "; parameters along its null space are not determined")
+        # Levenberg-Marquardt: parameters scaled by their finite-difference steps so
+        # the damping treats them alike; lam grows tenfold after a rejected step.
+        js = jw * param.step[None, :]
+        jtj = js.T @ js
+        g = js.T @ rw
+        accepted = False
+        for _try in range(3):
+            a = jtj + lam * np.diag(np.maximum(np.diag(jtj), 1e-12 * max(jtj.max(), 1e-300)))
+            step = np.linalg.lstsq(a, g, rcond=1e-12)[0] * param.step
+            t_new = param.clip(theta + step)
+            if np.allclose(t_new, theta):
+                break
+            runs_new = evaluate(predict, param, t_new, seeds)
+            n_runs += runs_new.size
+            chi2_new, sig_new = chi2_of(runs_new)
+            if chi2_new <= chi2 + 1e-9:
+                accepted = True
+                lam = max(lam / 10.0, 1e-6)
+                break
+            lam *= 10.0
+        if not accepted:
+            converged = True
+            break
+        small = np.all(np.abs(t_new - theta) <= tol * param.step)
+        gain = chi2 - chi2_new
+        theta, runs, chi2, sig = t_new, runs_new, chi2_new, sig_new
+        path.append(chi2)
+        if small or gain < tol:
+            converged = True
+            break
+    if p and not converged:
+        warnings.append(f"Gauss-Newton stopped after {max_iter} steps before converging")
+    spread, mse = _model_se(runs, model_sd_deg)
+    sig = np.sqrt(s_meas**2 + mse**2)
+    dof = n - p
+    if p:
+        jw = jac / sig[:, None]
+        try:
+            cov = np.linalg.pinv(jw.T @ jw)
+        except np.linalg.LinAlgError:  # pragma: no cover - pinv is robust
+            cov = np.full((p, p), np.nan)
+        birge = max(1.0, chi2 / dof) if dof > 0 else 1.0
+        cov = cov * birge
+        se = np.sqrt(np.clip(np.diag(cov), 0, None))
+        for j in range(p):
+            if abs(theta[j] - param.lower[j]) < 1e-12 or abs(theta[j] - param.upper[j]) < 1e-12:
+                warnings.append(f"{param.labels[j]} ended on its bound {theta[j]:g}")
+    else:
+        cov = np.zeros((0, 0))
+        se = np.zeros(0)
+    if dof <= 0 and p:
+        warnings.append(f"{p} free values for {n} rows: no degrees of freedom left")
+    pred = runs.mean(axis=1)
+    return Calibration(labels=tuple(param.labels), theta=theta, se=se, cov=cov, runs=runs,
+                       predicted=pred, spread=spread, model_se=mse, sigma_total=sig,
+                       residual=y - pred, jacobian=jac, jacobian_se=jse, chi2=chi2, dof=dof,
+                       iterations=it, n_runs=n_runs, converged=converged,
+                       chi2_path=tuple(path), warnings=tuple(warnings), seeds=seeds,
+                       param=param)

@@ -1,0 +1,124 @@
+"""labkit validate / diagnose / synth through the CLI, with the analytic toy model of
+tests/labkit/validation/validation_toy.py in place of the DEM (the DEM path is tested in
+tests/labkit/validation/test_hidden_dem.py)."""
+
+import itertools
+import json
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "validation"))
+from validation_toy import toy_predict  # noqa: E402
+
+from labkit.cli import main  # noqa: E402
+
+MODEL = """seeds = [1, 2]
+
+[setup]
+friction = 0.5
+
+[conditions.columns]
+balls_per_clump = "balls_per_clump"
+d50_mm = "d50_mm"
+drop_height_mm = "drop_height_mm"
+
+[[calibrate]]
+name = "friction"
+start = 0.5
+step = 0.05
+lower = 0.05
+upper = 2.0
+
+[[candidates]]
+name = "rolling_resistance"
+param = "effects.rolling_resistance.mu_r"
+probe = 0.05
+lower = 0.0
+upper = 1.0
+
+[[candidates]]
+name = "cohesion"
+param = "effects.cohesion.gamma"
+probe = 0.2
+lower = 0.0
+upper = 5.0
+"""
+
+TRUTH = """seeds = [1, 2]
+
+[setup]
+friction = 0.7
+
+[effects.rolling_resistance]
+mu_r = 0.1
+
+[conditions.columns]
+balls_per_clump = "balls_per_clump"
+d50_mm = "d50_mm"
+drop_height_mm = "drop_height_mm"
+"""
+
+
+@pytest.fixture
+def files(tmp_path, monkeypatch):
+    import labkit.cli.synth as synth_cli
+    import labkit.cli.validate as validate_cli
+
+    monkeypatch.setattr(validate_cli, "make_predictor", lambda args: toy_predict)
+    monkeypatch.setattr(synth_cli, "make_predictor", lambda args: toy_predict)
+    rows = [{"balls_per_clump": b, "d50_mm": d, "drop_height_mm": h}
+            for b, d, h in itertools.product([1, 4], [0.3, 1.2], [100, 200])]
+    (tmp_path / "design.csv").write_text(pd.DataFrame(rows).to_csv(index=False))
+    (tmp_path / "model.toml").write_text(MODEL)
+    (tmp_path / "truth.toml").write_text(TRUTH)
+    return tmp_path
+
+
+def test_synth_validate_with_effect_and_history(files, capsys):
+    d = files
+    assert main(["synth", "measurements", "--truth", str(d / "truth.toml"), "--design",
+                 str(d / "design.csv"), "--noise", "0.5", "--out", str(d / "meas.csv")]) == 0
+    meas = pd.read_csv(d / "meas.csv")
+    assert "repose_deg" in meas and "mu_r" not in " ".join(meas.columns)
+    out = d / "out"
+    capsys.readouterr()
+    assert main(["validate", str(d / "meas.csv"), "--model", str(d / "model.toml"),
+                 "--out", str(out), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["diagnosis"]["verdict"] == "effect"
+    assert doc["diagnosis"]["best"] == "rolling_resistance"
+    rmse0 = doc["summary"]["rmse_deg"]
+    assert main(["validate", str(d / "meas.csv"), "--model", str(d / "model.toml"),
+                 "--with", "rolling_resistance", "--out", str(out), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert [s["label"] for s in doc["steps"]] == ["base", "+rolling_resistance"]
+    assert doc["summary"]["rmse_deg"] < rmse0
+    assert doc["summary"]["rmse_deg"] <= 0.75
+    for name in ("report.html", "parity.png", "residuals.png", "rmse_by_step.png",
+                 "predictions.csv", "history.json", "model_used.toml"):
+        assert (out / name).stat().st_size > 0, name
+    # the written model file runs as it is, and is the "or the model file" route
+    assert main(["diagnose", str(d / "meas.csv"), "--model", str(out / "model_used.toml"),
+                 "--out", str(d / "diag")]) == 0
+    text = capsys.readouterr().out
+    assert "cohesion" in text
+    assert (d / "diag" / "diagnosis.csv").is_file()
+
+
+def test_bad_input_exit_codes(files, capsys):
+    d = files
+    (d / "bad.csv").write_text("balls_per_clump,repose_deg\n1,120\n")
+    assert main(["validate", str(d / "bad.csv"), "--model", str(d / "model.toml"),
+                 "--out", str(d / "o")]) == 2
+    assert "repose_deg" in capsys.readouterr().err
+    assert main(["validate", str(d / "design.csv"), "--model", str(d / "nope.toml"),
+                 "--out", str(d / "o")]) == 2
+    (d / "ok.csv").write_text("balls_per_clump,d50_mm,drop_height_mm,repose_deg\n"
+                              "1,0.3,100,30\n4,1.2,200,32\n")
+    capsys.readouterr()
+    assert main(["validate", str(d / "ok.csv"), "--model", str(d / "model.toml"),
+                 "--out", str(d / "o"), "--with", "no_such_effect"]) == 2
+    assert "no_such_effect" in capsys.readouterr().err

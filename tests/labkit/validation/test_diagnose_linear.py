@@ -1,0 +1,126 @@
+"""The diagnosis's linear algebra on exactly known signatures (no DEM)."""
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from labkit.validation.diagnose import (
+    CONFUSABLE_COS,
+    Signature,
+    covariate_association,
+    diagnose,
+)
+
+N = 8
+X = np.arange(1.0, N + 1)          # a condition, e.g. drop height in some unit
+ONE = np.ones(N)                   # a calibrated parameter that shifts every row alike
+
+
+def sig(name, col, off=0.0, lower=-math.inf, upper=math.inf, se=None):
+    col = np.asarray(col, float).reshape(N, -1)
+    return Signature(name, f"p.{name}", off, off + 1.0, (None,) if col.shape[1] == 1 else
+                     tuple(range(col.shape[1])), col,
+                     np.zeros_like(col) if se is None else se, (), lower, upper)
+
+
+def test_strength_identifiability_and_fraction_are_exact():
+    # residual = 2 * (x - mean x): what a calibrated offset leaves of 2x
+    r = 2.0 * (X - X.mean())
+    d = diagnose(r, np.full(N, 0.5), ONE[:, None], [sig("tilt", X), sig("shift", ONE)])
+    top = d.ranking[0]
+    assert top.name == "tilt"
+    assert top.strength[0] == pytest.approx(2.0, abs=1e-12)
+    # ||P x||^2 = sum (x - 4.5)^2 = 42; ||x||^2 = 204
+    assert top.identifiability == pytest.approx(math.sqrt(42 / 204), rel=1e-12)
+    assert top.explained == pytest.approx(1.0, abs=1e-12)
+    # chi2_0 = sum (r/0.5)^2 = 16 * 42 = 672; after 0; one parameter: 0 - 672 + ln 8
+    assert top.delta_bic == pytest.approx(-672 + math.log(8), rel=1e-12)
+    shift = d.result("shift")
+    assert shift.identifiability == pytest.approx(0.0, abs=1e-12)
+    assert "invisible" in shift.note
+    assert d.verdict == "effect" and d.best == "tilt"
+
+
+def test_offset_of_candidate_is_added_to_strength():
+    r = 0.3 * (X - X.mean())
+    d = diagnose(r, np.ones(N), ONE[:, None], [sig("base", X, off=0.5)])
+    assert d.ranking[0].strength[0] == pytest.approx(0.5 + 0.3, abs=1e-12)
+
+
+def test_interval_scales_with_noise():
+    # A = P x / sigma; var(beta) = 1 / ||A||^2 = sigma^2 / 42 when chi2 after <= dof
+    r = 1.0 * (X - X.mean())
+    s = 0.5
+    d = diagnose(r, np.full(N, s), ONE[:, None], [sig("tilt", X)])
+    se = d.ranking[0].beta_se[0]
+    assert se == pytest.approx(s / math.sqrt(42), rel=1e-12)
+
+
+def test_nearly_parallel_candidates_are_confusable():
+    r = 1.5 * (X - X.mean())
+    other = X + 0.05 * np.sin(7 * X)
+    d = diagnose(r, np.full(N, 0.5), ONE[:, None], [sig("a", X), sig("b", other)])
+    assert d.confusions, "two almost parallel signatures must be flagged"
+    c = d.confusions[0]
+    assert {c.a, c.b} == {"a", "b"} and c.cosine >= CONFUSABLE_COS
+    assert d.verdict == "effect"
+    assert "b" in d.confusable_with(d.best) or "a" in d.confusable_with(d.best)
+
+
+def test_orthogonal_candidates_are_not_confusable():
+    quad = (X - X.mean()) ** 2
+    r = 1.0 * (X - X.mean())
+    d = diagnose(r, np.full(N, 0.5), ONE[:, None], [sig("lin", X), sig("quad", quad)])
+    assert not d.confusions
+    assert d.best == "lin"
+
+
+def test_noise_only_residual_needs_no_effect():
+    rng = np.random.default_rng(1)
+    r = rng.normal(0, 0.5, N)
+    r -= r.mean()                               # what calibrating an offset leaves
+    d = diagnose(r, np.full(N, 0.5), ONE[:, None], [sig("tilt", X)])
+    assert d.p_value > 0.01
+    assert d.verdict == "no effect needed" and d.best is None
+
+
+def test_residual_no_candidate_explains_is_unexplained_and_names_the_condition():
+    h = np.array([100, 100, 200, 200, 300, 300, 200, 200], float)
+    r = 0.02 * (h - h.mean())                    # follows h, +-2 deg
+    lab = np.array(list("abababab"))             # both labels have mean h = 200
+    cov = pd.DataFrame({"drop_height_mm": h, "base_material": lab})
+    # a candidate acting by base material only: orthogonal to h
+    cand = (lab == "a").astype(float)
+    d = diagnose(r, np.full(N, 0.5), ONE[:, None], [sig("base", cand)], cov)
+    assert d.verdict == "unexplained"
+    assert d.follows["covariate"] == "drop_height_mm"
+    assert d.follows["signed"] == pytest.approx(1.0, abs=1e-9)
+
+
+def test_implausible_strength_is_not_named():
+    r = 5.0 * (X - X.mean())                     # needs strength 5 from a [0, 1] effect
+    d = diagnose(r, np.full(N, 0.5), ONE[:, None], [sig("tilt", X, lower=0.0, upper=1.0)])
+    assert not d.ranking[0].plausible
+    assert d.verdict == "unexplained"
+
+
+def test_per_label_candidate_fits_one_strength_per_label():
+    lab = np.array([0, 0, 0, 0, 1, 1, 1, 1])
+    s = np.zeros((N, 2))
+    s[lab == 0, 0] = X[lab == 0]
+    s[lab == 1, 1] = X[lab == 1]
+    beta = np.array([0.4, -0.2])
+    r = s @ beta
+    r = r - r.mean()                              # the offset the calibration took
+    d = diagnose(r, np.full(N, 0.5), ONE[:, None], [sig("base", s)])
+    assert d.ranking[0].strength == pytest.approx(beta, abs=1e-9)
+
+
+def test_covariate_association_anova_and_constant_columns():
+    r = np.array([1.0, 1.0, -1.0, -1.0])
+    out = covariate_association(r, pd.DataFrame({"m": ["x", "x", "y", "y"],
+                                                 "c": [5, 5, 5, 5]}))
+    assert [o["covariate"] for o in out] == ["m"]
+    assert out[0]["strength"] == pytest.approx(1.0)

@@ -1,0 +1,109 @@
+"""The whole workflow on the analytic toy of conftest.py: synth -> validate -> diagnose ->
+add the effect -> error falls. The DEM versions are in test_hidden_dem.py."""
+
+import itertools
+
+import numpy as np
+import pandas as pd
+import pytest
+from validation_toy import toy_predict
+
+from labkit.validation.history import load_history, record_step
+from labkit.validation.measurements import MeasurementTable
+from labkit.validation.modelfile import ModelFile
+from labkit.validation.report import write_report
+from labkit.validation.synth import synthesize
+from labkit.validation.workflow import add_effects, validate
+
+COLUMNS = {"balls_per_clump": "balls_per_clump", "d50_mm": "d50_mm",
+           "drop_height_mm": "drop_height_mm"}
+MODEL = {"seeds": [1, 2], "setup": {"friction": 0.5},
+         "conditions": {"columns": COLUMNS},
+         "calibrate": [{"name": "friction", "start": 0.5, "step": 0.05, "lower": 0.05,
+                        "upper": 2.0}],
+         "candidates": [
+             {"name": "rolling_resistance", "param": "effects.rolling_resistance.mu_r",
+              "probe": 0.05, "lower": 0.0, "upper": 1.0},
+             {"name": "base_friction", "param": "effects.base_friction.mu", "off": 0.5,
+              "probe": 0.3, "per": "base_material", "lower": 0.0, "upper": 2.0},
+             {"name": "cohesion", "param": "effects.cohesion.gamma", "probe": 0.2,
+              "lower": 0.0, "upper": 5.0}]}
+
+
+def design():
+    rows = []
+    for i, (bpc, d50, mat) in enumerate(itertools.product([1, 4], [0.3, 1.2],
+                                                          ["glass", "rubber"])):
+        rows.append({"balls_per_clump": bpc, "d50_mm": d50, "base_material": mat,
+                     "drop_height_mm": 100 + 100 * (i % 3)})
+    return pd.DataFrame(rows)
+
+
+def truth(**extra):
+    return ModelFile.from_dict({"seeds": [1, 2], "setup": {"friction": 0.7},
+                                "conditions": {"columns": COLUMNS}, **extra})
+
+
+def run_case(t, noise=0.5):
+    meas = synthesize(toy_predict, t, design(), noise_deg=noise, seed=3)
+    table = MeasurementTable.from_frame(meas)
+    model = ModelFile.from_dict(MODEL)
+    return table, model, validate(toy_predict, model, table)
+
+
+def test_synth_writes_nothing_of_the_truth():
+    t = truth(effects={"rolling_resistance": {"mu_r": 0.1}})
+    meas = synthesize(toy_predict, t, design(), noise_deg=0.5, seed=3)
+    assert list(meas.columns) == list(design().columns) + ["repose_deg", "repose_sd_deg"]
+    assert (meas["repose_sd_deg"] == 0.5).all()
+    # same seed, same table; another noise seed, another table
+    again = synthesize(toy_predict, t, design(), noise_deg=0.5, seed=3)
+    assert meas.equals(again)
+    other = synthesize(toy_predict, t, design(), noise_deg=0.5, seed=4)
+    assert not np.allclose(meas["repose_deg"], other["repose_deg"])
+
+
+@pytest.mark.parametrize("name, extra, truth_value", [
+    ("rolling_resistance", {"effects": {"rolling_resistance": {"mu_r": 0.1}}}, 0.1),
+    ("cohesion", {"effects": {"cohesion": {"gamma": 0.5}}}, 0.5),
+])
+def test_hidden_effect_found_and_error_falls(name, extra, truth_value):
+    table, model, res = run_case(truth(**extra))
+    d = res.diagnosis
+    assert d.verdict == "effect" and d.best == name
+    after = validate(toy_predict, add_effects(model, [name], {name: float(
+        d.result(name).strength[0])}), table, run_diagnosis=False)
+    fitted = after.calibration.params[d.result(name).param]
+    assert abs(fitted - truth_value) <= 0.3 * truth_value
+    assert after.metrics["rmse_deg"] <= 1.5 * 0.5 < res.metrics["rmse_deg"]
+
+
+def test_no_hidden_effect_needs_none():
+    _, _, res = run_case(truth())
+    assert res.diagnosis.verdict == "no effect needed"
+
+
+def test_unregistered_effect_is_unexplained_with_its_condition():
+    _, _, res = run_case(truth(effects={"user_drag": {"k": 1.5}}))
+    assert res.diagnosis.verdict == "unexplained"
+    assert res.diagnosis.follows["covariate"] == "drop_height_mm"
+
+
+def test_report_files_and_history(tmp_path):
+    table, model, res = run_case(truth(effects={"rolling_resistance": {"mu_r": 0.1}}))
+    s0 = res.summary()
+    steps = record_step(tmp_path, {"effects": [], "rmse_deg": s0["rmse_deg"]}, "h")
+    after = validate(toy_predict, add_effects(model, ["rolling_resistance"]), table)
+    steps = record_step(tmp_path, {"effects": ["rolling_resistance"],
+                                   "rmse_deg": after.metrics["rmse_deg"]}, "h")
+    files = write_report(tmp_path, after, steps, title="toy")
+    for key in ("report", "predictions", "parity", "residuals", "rmse_by_step", "diagnosis"):
+        assert (tmp_path / files[key].split("/")[-1]).stat().st_size > 0
+    html = (tmp_path / "report.html").read_text()
+    assert "rmse_by_step.png" in html and "Diagnosis" in html
+    pred = pd.read_csv(tmp_path / "predictions.csv")
+    # disagreeing rows first
+    flags = pred["disagree"].tolist()
+    assert flags == sorted(flags, reverse=True)
+    assert [s["label"] for s in load_history(tmp_path, "h")] == ["base", "+rolling_resistance"]
+    assert load_history(tmp_path, "other-table") == []
