@@ -129,28 +129,97 @@ def _shape_inputs(ctx, sand):
             "px_per_mm": spec.px_per_mm}
 
 
+#: Photo suffixes read by the shape step (as ``labkit shape``).
+_PHOTO_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff")
+
+#: The thesis's rule (sec. 4.3, law of large numbers): at least 30 grains per sample.
+MIN_GRAINS = 30
+
+
+def _stats(values) -> dict:
+    """Mean, sample standard deviation and 95 % confidence half-width (Student t)."""
+    import numpy as np
+    from scipy import stats
+
+    v = np.asarray([x for x in values if x == x], float)
+    n = len(v)
+    if n == 0:
+        return {"mean": None, "std": None, "ci95": None}
+    sd = float(v.std(ddof=1)) if n > 1 else None
+    ci = float(stats.t.ppf(0.975, n - 1) * sd / np.sqrt(n)) if n > 1 else None
+    return {"mean": float(v.mean()), "std": sd, "ci95": ci}
+
+
 def _shape_run(ctx, sand, upstream, workdir):
-    from labkit import shape
+    import cv2
+
+    from labkit.errors import LabkitError
+    from labkit.fileio import save_figure, write_csv
+    from labkit.progress import progress
+    from labkit.shape.chart import chart_figure
+    from labkit.shape.measure import measure_image
+    from labkit.shape.outlines import outline_record, write_outlines
 
     spec = ctx.study.sand(sand)
     ranges, grains, failures, figures, outlines = [], {}, [], [], {}
     for rng, folder in sorted(spec.grain_photos.items()):
+        scale = spec.scale(rng)
+        if scale is None:
+            raise InputError(f"sand {sand!r}: no px_per_mm for the {rng} photos",
+                             field="px_per_mm")
+        files = sorted(p for p in Path(folder).iterdir()
+                       if p.suffix.lower() in _PHOTO_SUFFIXES and p.is_file())
+        if not files:
+            failures.append({"file": str(folder), "error": "no photo in the folder"})
+            continue
+        results, border, specks = [], 0, 0
+        for f in progress(files, desc=f"shape {sand} {rng}", unit="photo"):
+            img = cv2.imread(str(f), cv2.IMREAD_UNCHANGED)
+            if img is None:
+                failures.append({"file": f.name, "error": "cannot read the image"})
+                continue
+            try:
+                res = measure_image(img, scale, sample=f"{sand} {rng}",
+                                          image_name=f.name)
+            except (LabkitError, ValueError) as exc:
+                failures.append({"file": f.name, "error": str(exc)})
+                continue
+            if not res.grains:
+                failures.append({"file": f.name, "error": "no grain found in the image"})
+            results += res.grains
+            border += res.excluded_border
+            specks += res.excluded_specks
+        if not results:
+            continue
         sub = workdir / _safe(rng)
-        res = shape.measure_folder(folder, px_per_mm=spec.px_per_mm, sample=f"{sand} {rng}",
-                                   out=sub)
-        s = res.summary_dict()
-        s["sieve_range"] = rng
-        ranges.append(s)
-        grains[rng] = [[g["roundness"], g["sphericity"]] for g in res.grain_rows()]
-        failures += [{"file": str(f.file), "error": f.message} for f in res.failures]
-        outlines[rng] = _rel(ctx, res.outlines_path)
-        if res.chart_figure_path is not None:
-            figures.append({"path": _rel(ctx, res.chart_figure_path),
-                            "caption": f"{sand} {rng}: grains on the chart"})
-    if not any(r.get("n") for r in ranges):
-        raise InputError(f"sand {sand!r}: no grain measured in any photo "
-                         f"({len(failures)} file(s) failed)", file=next(
-                             iter(spec.grain_photos.values())))
+        import pandas as pd
+
+        write_csv(sub / "grains.csv", pd.DataFrame([g.row() for g in results]))
+        path = write_outlines(sub / "outlines.json", [outline_record(g) for g in results])
+        outlines[rng] = _rel(ctx, path)
+        R = [g.roundness for g in results]
+        S = [g.sphericity for g in results]
+        reg = [g.regularity for g in results]
+        sr, ss, sg = _stats(R), _stats(S), _stats(reg)
+        warnings = []
+        if len(results) < MIN_GRAINS:
+            warnings.append(f"{len(results)} grains < {MIN_GRAINS} (thesis sec. 4.3)")
+        ranges.append({"sieve_range": rng, "n": len(results), "px_per_mm": scale,
+                       "roundness_mean": sr["mean"], "roundness_std": sr["std"],
+                       "roundness_ci95": sr["ci95"], "sphericity_mean": ss["mean"],
+                       "sphericity_std": ss["std"], "sphericity_ci95": ss["ci95"],
+                       "regularity_mean": sg["mean"], "regularity_ci95": sg["ci95"],
+                       "excluded_border": border, "excluded_specks": specks,
+                       "warnings": warnings})
+        grains[rng] = [[round(a, 4), round(b, 4)] for a, b in zip(R, S, strict=True)]
+        fig = chart_figure(R, S, title=f"{sand} {rng}")
+        fpath = save_figure(fig, sub / "chart.png", dpi=80)
+        figures.append({"path": _rel(ctx, fpath), "caption": f"{sand} {rng}: grains on the "
+                                                             "Krumbein-Sloss chart"})
+    if not ranges:
+        raise InputError(f"sand {sand!r}: no grain measured in any photo ("
+                         + "; ".join(f"{f['file']}: {f['error']}" for f in failures[:3]) + ")",
+                         file=next(iter(spec.grain_photos.values())))
     return {"ranges": ranges, "grains": grains, "failures": failures, "figures": figures,
             "outlines": outlines}
 
@@ -232,21 +301,43 @@ def _clumps_inputs(ctx, sand):
 
 def _clumps_run(ctx, sand, upstream, workdir):
     from labkit import clumps
+    from labkit.fileio import save_figure
 
     m = ctx.study.model
-    shape_data = upstream["shape"]
-    outlines = shape_data["outlines"]
+    outlines = upstream["shape"]["outlines"]
+    if not outlines:
+        raise InputError(f"sand {sand!r}: the shape step wrote no outlines")
     # The thesis builds its clump from the No.16-40 grains (sec. 7.2); use that range when
     # measured, else the first one.
     rng = "No.16-No.40" if "No.16-No.40" in outlines else sorted(outlines)[0]
-    lib = clumps.build_library(ctx.out / outlines[rng], n_balls=m.balls_per_clump,
-                               templates=m.templates, seed=ctx.study.seed)
-    path = clumps.write_library(lib, workdir / "clumps.json")
-    fig_path = clumps.plot_library(lib, workdir / "clumps.png")
-    return {"library": _rel(ctx, path), "sieve_range": rng, "balls": m.balls_per_clump,
-            "templates": [t.summary() for t in lib.templates],
-            "figures": [{"path": _rel(ctx, fig_path),
-                         "caption": f"{sand}: clump templates ({rng})"}]}
+    results, failures = clumps.build_from_outlines(
+        ctx.out / outlines[rng], n_balls=m.balls_per_clump, templates=m.templates,
+        seed=ctx.study.seed, curve_ns=(1, 2, m.balls_per_clump, 2 * m.balls_per_clump))
+    if not results:
+        raise InputError("; ".join(failures) or f"sand {sand!r}: no clump built")
+    res = results[0]
+    path = clumps.write_library(workdir / "clumps.json", {sand: res.templates},
+                                samples={sand: res.meta},
+                                generator={"by": "labkit study", "sieve_range": rng,
+                                           "balls": m.balls_per_clump,
+                                           "templates": m.templates, "seed": ctx.study.seed})
+    fig1 = save_figure(clumps.template_figure(res.fits, title=f"{sand} ({rng})"),
+                       workdir / "templates.png", dpi=80)
+    fig2 = save_figure(clumps.fidelity_figure(res.fits, title=f"{sand} ({rng})"),
+                       workdir / "fidelity.png", dpi=80)
+    rows = []
+    for t in res.templates:
+        f, src = t.fidelity, t.source
+        rows.append({"template": t.name, "balls": t.n_balls, "weight": t.weight,
+                     "iou": f.get("iou"), "roundness": f.get("roundness"),
+                     "sphericity": f.get("sphericity"),
+                     "grain_roundness": src.get("roundness"),
+                     "grain_sphericity": src.get("sphericity")})
+    return {"library": _rel(ctx, path), "sample": sand, "sieve_range": rng,
+            "balls": m.balls_per_clump, "templates": rows,
+            "figures": [{"path": _rel(ctx, fig1), "caption": f"{sand}: clump templates"},
+                        {"path": _rel(ctx, fig2),
+                         "caption": f"{sand}: clump fidelity against balls per clump"}]}
 
 
 # ----------------------------------------------------------------------------- DEM

@@ -109,7 +109,8 @@ def sieve_rows(rng, sand, grading):
     loss = rng.uniform(0.1, 0.6) / 100 * initial  # sieving loss well inside the 1 % rule
     retained *= (initial - loss) / retained.sum()
     name = f"{sand} {grading}"
-    rows = [(name, d, f"{r:.1f}", f"{initial:.1f}") for (d, _), r in zip(STACK, retained)]
+    rows = [(name, d, f"{r:.1f}", f"{initial:.1f}")
+            for (d, _), r in zip(STACK, retained[:-1], strict=True)]
     rows.append((name, "pan", f"{retained[-1]:.1f}", f"{initial:.1f}"))
     return rows
 
