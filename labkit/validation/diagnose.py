@@ -453,29 +453,33 @@ def _vary(conds, covariates) -> str:
 def measure_signatures(predict: Predictor, model: ModelFile, table: MeasurementTable,
                        calibration: Calibration, *,
                        seeds: Sequence[int] | None = None,
-                       candidates: Sequence[Candidate] | None = None) -> list[Signature]:
-    """Run each candidate switched on at its probe strength at the calibrated point.
+                       candidates: Sequence[Candidate] | None = None,
+                       theta: np.ndarray | None = None) -> list[Signature]:
+    """Run each candidate switched on at its probe strength.
 
     One batch of ``rows x seeds`` runs per candidate (all labels of a per-column candidate
-    at once, as they act on disjoint rows); the runs of the calibrated model are the
-    "off" side (the candidate's ``off`` value must be equivalent to its absence), with
-    the same seeds (common random numbers).
+    at once, as they act on disjoint rows), at the calibrated point or at ``theta`` (for
+    example the calibration's start, shared by analyses of different data on one
+    design). The "off" side is the model at the same point with the same seeds (common
+    random numbers); the candidate's ``off`` value must be equivalent to its absence.
     """
     param = calibration.param
     seeds = tuple(calibration.seeds if seeds is None else seeds)
-    if tuple(seeds) != tuple(calibration.seeds):
-        off_runs = evaluate(predict, param, calibration.theta, seeds)
+    theta = calibration.theta if theta is None else np.asarray(theta, float)
+    if tuple(seeds) != tuple(calibration.seeds) or not np.array_equal(theta,
+                                                                       calibration.theta):
+        off_runs = evaluate(predict, param, theta, seeds)
     else:
         off_runs = calibration.runs
     out = []
     for c in (model.candidates if candidates is None else candidates):
-        cfgs = param.configs(calibration.theta)
+        cfgs = param.configs(theta)
         for cfg in cfgs:
             cfg.update(c.enable)
             cfg[c.param] = c.probe
         on = np.asarray(predict(cfgs, list(seeds)), float)
         if isinstance(c.off, str):
-            base_cfgs = param.configs(calibration.theta)
+            base_cfgs = param.configs(theta)
             try:
                 off_i = np.array([float(cfg[c.off]) for cfg in base_cfgs])
             except KeyError:

@@ -79,18 +79,25 @@ def add_effects(model: ModelFile, names: Sequence[str], starts: dict | None = No
 
 def validate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
              run_diagnosis: bool = True, seeds: Sequence[int] | None = None,
-             max_iter: int = 6, model_sd_deg: float | None = None) -> Validation:
+             max_iter: int = 6, model_sd_deg: float | None = None,
+             signatures_at: str = "calibrated") -> Validation:
     """Calibrate ``model`` on ``table``, then (optionally) diagnose its residuals.
 
     The effects already switched on are ``model.added`` plus whatever the model file set;
-    the remaining ``[[candidates]]`` are the diagnosis's candidates.
+    the remaining ``[[candidates]]`` are the diagnosis's candidates. ``signatures_at`` is
+    ``"calibrated"`` (signatures measured at the calibrated values) or ``"start"`` (at the
+    model file's start values: the same runs for every data set on one design, so a store
+    serves them once).
     """
+    if signatures_at not in ("calibrated", "start"):
+        raise ValueError("signatures_at must be 'calibrated' or 'start'")
     cal = calibrate(predict, model, table, seeds=seeds, max_iter=max_iter,
                     model_sd_deg=model_sd_deg)
     diag = None
     sigs: list[Signature] = []
     if run_diagnosis:
-        sigs = measure_signatures(predict, model, table, cal, seeds=seeds)
+        at = cal.param.clip(cal.param.start) if signatures_at == "start" else None
+        sigs = measure_signatures(predict, model, table, cal, seeds=seeds, theta=at)
         diag = diagnose(cal.residual, cal.sigma_total, cal.jacobian, sigs, table.conditions())
     return Validation(table=table, model=model, calibration=cal,
                       metrics=metrics(table.y, cal.predicted), diagnosis=diag,

@@ -107,3 +107,24 @@ def test_report_files_and_history(tmp_path):
     assert flags == sorted(flags, reverse=True)
     assert [s["label"] for s in load_history(tmp_path, "h")] == ["base", "+rolling_resistance"]
     assert load_history(tmp_path, "other-table") == []
+
+
+def test_run_hidden_checks_issue_criteria():
+    from labkit.validation.hidden import HiddenCase, run_hidden
+
+    model = ModelFile.from_dict(MODEL)
+    cases = [HiddenCase("rr", truth(effects={"rolling_resistance": {"mu_r": 0.1}}),
+                        "rolling_resistance", 0.1),
+             HiddenCase("none", truth(), None),
+             HiddenCase("user", truth(effects={"user_drag": {"k": 1.5}}), "unexplained")]
+    results = [run_hidden(toy_predict, model, design(), c, noise_seed=3, base_iter=6)
+               for c in cases]
+    assert all(r.passed for r in results), [r.line() for r in results]
+    rr = results[0]
+    assert rr.ranking[0] == "rolling_resistance"
+    assert abs(rr.strength_fitted - 0.1) <= 0.03 and rr.rmse_after <= 0.75
+    # a wrong truth value is caught
+    bad = run_hidden(toy_predict, model, design(),
+                     HiddenCase("rr-wrong", cases[0].truth, "rolling_resistance", 0.3),
+                     noise_seed=3, base_iter=6)
+    assert not bad.passed and "within 30 %" in bad.failures[0]

@@ -1,0 +1,152 @@
+"""Hidden-effect check: synthesise data from a truth with an effect the model lacks, then
+see whether the diagnosis names it, fits its strength and, once it is added, brings the
+error down to the noise.
+
+The check runs on any predictor (the DEM in CI and the benchmarks, an analytic toy in the
+unit tests). Cost control for the DEM: the base model's first evaluation, its
+sensitivities and the candidates' signatures are taken at the model's start values
+(``signatures_at="start"``) and are therefore the same runs for every truth on a design,
+so a shared run store computes them once; the truth runs use the model's seeds (common
+random numbers, see :mod:`labkit.validation.synth`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import pandas as pd
+
+from labkit.validation.fit import metrics
+from labkit.validation.measurements import MeasurementTable
+from labkit.validation.modelfile import ModelFile
+from labkit.validation.synth import synthesize
+from labkit.validation.workflow import add_effects, validate
+
+__all__ = ["HiddenCase", "HiddenResult", "run_hidden", "STRENGTH_TOLERANCE",
+           "RMSE_FACTOR"]
+
+#: Fitted strength must be within this fraction of the truth (issue 8).
+STRENGTH_TOLERANCE = 0.30
+#: RMSE after adding the effect must be at most this many times the noise (issue 8).
+RMSE_FACTOR = 1.5
+
+
+@dataclass(frozen=True)
+class HiddenCase:
+    """One truth: ``hidden`` is the candidate it should be diagnosed as (None: no
+    effect; ``"unexplained"``: an effect outside the candidates), ``truth_value`` the
+    value of that candidate's parameter in the truth (a number, or label -> number)."""
+
+    name: str
+    truth: ModelFile
+    hidden: str | None
+    truth_value: float | dict | None = None
+
+
+@dataclass(frozen=True)
+class HiddenResult:
+    case: str
+    hidden: str | None
+    verdict: str
+    best: str | None
+    ranking: tuple
+    confusable_with_first: tuple
+    message: str
+    noise_deg: float
+    rmse_before: float
+    rmse_after: float | None = None
+    strength_diagnosed: object = None
+    strength_fitted: object = None
+    truth_value: object = None
+    follows: str | None = None
+    failures: tuple = field(default=())
+
+    @property
+    def passed(self) -> bool:
+        return not self.failures
+
+    def line(self) -> str:
+        s = (f"{self.case:<22s} verdict={self.verdict!r:<20s} ranking={list(self.ranking)}"
+             f" RMSE before {self.rmse_before:.2f}")
+        if self.rmse_after is not None:
+            s += f" after {self.rmse_after:.2f} (noise {self.noise_deg:.2f})"
+        if self.truth_value is not None:
+            s += (f" strength diagnosed {_fmt(self.strength_diagnosed)} fitted "
+                  f"{_fmt(self.strength_fitted)} truth {_fmt(self.truth_value)}")
+        if self.follows:
+            s += f" follows {self.follows}"
+        return s + ("" if self.passed else "  FAILED: " + "; ".join(self.failures))
+
+
+def _fmt(v):
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k}: {x:.3g}" for k, x in v.items()) + "}"
+    return "-" if v is None else f"{v:.3g}"
+
+
+def _rel_ok(fitted, truth) -> bool:
+    if isinstance(truth, dict):
+        return all(_rel_ok(fitted.get(k, math.nan), v) for k, v in truth.items())
+    return abs(fitted - truth) <= STRENGTH_TOLERANCE * abs(truth)
+
+
+def run_hidden(predict, model: ModelFile, design: pd.DataFrame, case: HiddenCase, *,
+               noise_deg: float = 0.5, noise_seed: int = 0,
+               seeds: Sequence[int] | None = None, base_iter: int = 1,
+               after_iter: int = 3) -> HiddenResult:
+    """Synthesise, diagnose, add the named effect, re-calibrate; check issue 8's criteria.
+
+    ``base_iter`` Gauss-Newton steps for the base model (its sensitivities at the start
+    values are shared between cases); ``after_iter`` for the model with the effect.
+    """
+    meas = synthesize(predict, case.truth, design, noise_deg=noise_deg, seed=noise_seed,
+                      seeds=seeds)
+    table = MeasurementTable.from_frame(meas, source=f"<synth {case.name}>")
+    res = validate(predict, model, table, seeds=seeds, max_iter=base_iter,
+                   signatures_at="start")
+    d = res.diagnosis
+    ranking = tuple(c.name for c in d.ranking)
+    first = ranking[0] if ranking else None
+    conf = tuple(d.confusable_with(first)) if first else ()
+    failures = []
+    rmse0 = res.metrics["rmse_deg"]
+    out = dict(case=case.name, hidden=case.hidden, verdict=d.verdict, best=d.best,
+               ranking=ranking, confusable_with_first=conf, message=d.message,
+               noise_deg=noise_deg, rmse_before=rmse0,
+               follows=d.follows["covariate"] if d.follows else None)
+    if case.hidden is None:
+        if d.verdict != "no effect needed":
+            failures.append(f"expected 'no effect needed', got {d.verdict!r}")
+    elif case.hidden == "unexplained":
+        if d.verdict != "unexplained":
+            failures.append(f"expected 'unexplained', got {d.verdict!r} ({d.best})")
+    else:
+        if not (first == case.hidden or case.hidden in conf):
+            failures.append(f"{case.hidden} not ranked first nor confusable with {first}")
+        if d.verdict != "effect":
+            failures.append(f"verdict {d.verdict!r}")
+        cr = d.result(case.hidden)
+        if cr.levels == (None,):
+            diag = float(cr.strength[0])
+        else:
+            diag = {str(lv): float(v) for lv, v in zip(cr.levels, cr.strength, strict=True)}
+        m2 = add_effects(model, [case.hidden], {case.hidden: diag})
+        m2 = m2.with_start(res.calibration.start_values())
+        after = validate(predict, m2, table, seeds=seeds, max_iter=after_iter,
+                         run_diagnosis=False)
+        p = after.calibration.params
+        if cr.levels == (None,):
+            fitted = p[cr.param]
+        else:
+            fitted = {str(lv): p.get(f"{cr.param}[{lv}]", math.nan) for lv in cr.levels}
+        rmse1 = metrics(table.y, after.calibration.predicted)["rmse_deg"]
+        if not _rel_ok(fitted, case.truth_value):
+            failures.append(f"fitted strength {_fmt(fitted)} not within "
+                            f"{100 * STRENGTH_TOLERANCE:.0f} % of {_fmt(case.truth_value)}")
+        if rmse1 > RMSE_FACTOR * noise_deg:
+            failures.append(f"RMSE after {rmse1:.2f} > {RMSE_FACTOR} x noise {noise_deg}")
+        out.update(rmse_after=rmse1, strength_diagnosed=diag, strength_fitted=fitted,
+                   truth_value=case.truth_value)
+    return HiddenResult(**out, failures=tuple(failures))
