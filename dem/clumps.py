@@ -87,7 +87,13 @@ def _exposed_arcs(d):
 
 def _disk_union(d):
     A = Sx = Sy = J = 0.0
+    pieces = []
     for i, a, b in _exposed_arcs(d):
+        # short sub-arcs: Gauss-Legendre is then exact to rounding for these trig polynomials
+        k = max(1, int(math.ceil((b - a) / (math.pi / 8))))
+        edges = np.linspace(a, b, k + 1)
+        pieces += [(i, edges[q], edges[q + 1]) for q in range(k)]
+    for i, a, b in pieces:
         cx, cy, R = d[i]
         t = 0.5 * (b - a) * _GL_X + 0.5 * (b + a)
         wq = 0.5 * (b - a) * _GL_W

@@ -16,6 +16,7 @@ Itasca PFC2D manual, contact-stiffness models (thesis Chapter 6).
 """
 
 import math
+from functools import lru_cache
 
 import numpy as np
 from numba import njit
@@ -61,10 +62,60 @@ def zeta_from_restitution(e):
     return -le / math.sqrt(math.pi**2 + le * le)
 
 
-def tsuji_alpha(e):
-    """Tsuji et al. (1992) damping factor for the Hertz law, ``c_n = alpha sqrt(m* kn')``.
+def restitution_from_hertz_alpha(alpha):
+    """Restitution of a Hertz contact with damping ``c_n = alpha sqrt(m* 4/3 E* sqrt(R* ov))``.
 
-    Polynomial fit (as used by LAMMPS): alpha(0.5) = 0.3407.
+    The dimensionless impact ``x'' = -x^1.5 - alpha x^0.25 x'`` (x in units of the overlap
+    scale, unit approach speed) depends on alpha only, so e does not depend on the impact
+    speed. Integrated until the overlap returns to zero (tension from the dashpot allowed).
+
+    >>> round(restitution_from_hertz_alpha(0.0), 6)
+    1.0
+    """
+    if alpha <= 0.0:
+        return 1.0
+    from scipy.integrate import solve_ivp
+
+    def rhs(t, s):
+        x = max(s[0], 0.0)
+        return [s[1], -(x**1.5) - alpha * x**0.25 * s[1]]
+
+    def leave(t, s):
+        return s[0]
+
+    leave.terminal = True
+    leave.direction = -1
+    sol = solve_ivp(rhs, [0.0, 100.0], [1e-12, 1.0], events=leave, rtol=1e-10, atol=1e-14,
+                    max_step=0.02)
+    if not sol.t_events[0].size:
+        return 0.0
+    return float(-sol.y_events[0][0][1])
+
+
+@lru_cache(maxsize=256)
+def hertz_alpha(e):
+    """Damping factor alpha giving restitution ``e`` for the Hertz law (exact inversion).
+
+    Solves ``restitution_from_hertz_alpha(alpha) = e``; used by ``Simulation.set_pair``.
+    The Tsuji et al. (1992) polynomial (:func:`tsuji_alpha`) is an approximation of it that
+    is poor at moderate e: tsuji_alpha(0.5) = 0.341 gives e = 0.616 (the exact value,
+    0.482, is sqrt(2) times the polynomial, as the LAMMPS documentation of 2026 notes).
+
+    >>> round(hertz_alpha(0.5), 3)
+    0.482
+    """
+    if e >= 1.0:
+        return 0.0
+    from scipy.optimize import brentq
+
+    return float(brentq(lambda a: restitution_from_hertz_alpha(a) - e, 0.0, 50.0, xtol=1e-10))
+
+
+def tsuji_alpha(e):
+    """Tsuji et al. (1992) polynomial for the Hertz damping factor (LAMMPS ``damping tsuji``).
+
+    LAMMPS (2021) reads the value after ``hertz/material E`` as a restitution e and converts it
+    with this polynomial: alpha(0.5) = 0.3407.
 
     >>> round(tsuji_alpha(0.5), 4)
     0.3407

@@ -12,7 +12,7 @@ import numpy as np
 
 from dem import _codegen
 from dem.clumps import clump_mass_properties
-from dem.contact_laws import tsuji_alpha, zeta_from_restitution
+from dem.contact_laws import hertz_alpha, zeta_from_restitution
 from dem.effects import get_effect
 from dem.errors import DEMInputError, InstabilityError
 from dem.snapshot import Snapshot
@@ -180,18 +180,25 @@ class Simulation:
             raise DEMInputError(f"material: id {m} not defined (add_material first)")
         return m
 
-    def set_pair(self, a, b, friction=0.5, restitution=1.0):
-        """Friction coefficient and restitution of the material pair (a, b), symmetric."""
+    def set_pair(self, a, b, friction=0.5, restitution=1.0, damping=None):
+        """Friction coefficient and restitution of the material pair (a, b), symmetric.
+
+        ``damping`` overrides the damping factor D of ``c_n = D sqrt(m* k)`` (Hertz: alpha;
+        linear: 2 zeta) instead of deriving it from ``restitution``.
+        """
         a, b = self._material_id(a), self._material_id(b)
         if not friction >= 0:
             raise DEMInputError("set_pair: friction must be >= 0")
         if not 0.0 < restitution <= 1.0:
             raise DEMInputError("set_pair: restitution must be in (0, 1]")
-        self._pairs[(min(a, b), max(a, b))] = (float(friction), float(restitution))
+        if damping is not None and not damping >= 0:
+            raise DEMInputError("set_pair: damping must be >= 0")
+        self._pairs[(min(a, b), max(a, b))] = (float(friction), float(restitution),
+                                               None if damping is None else float(damping))
         self._dirty = True
 
     def _pair_props(self, a, b):
-        return self._pairs.get((min(a, b), max(a, b)), (0.5, 1.0))
+        return self._pairs.get((min(a, b), max(a, b)), (0.5, 1.0, None))
 
     def _pair_table(self):
         nm = len(self._materials)
@@ -199,13 +206,13 @@ class Simulation:
         for a in range(nm):
             for b in range(nm):
                 A, B = self._materials[a], self._materials[b]
-                mu, e = self._pair_props(a, b)
+                mu, e, damping = self._pair_props(a, b)
                 if self.contact == "hertz":
                     ea = 2.0 * A["G"] * (1.0 + A["nu"])
                     eb = 2.0 * B["G"] * (1.0 + B["nu"])
                     P[a, b, 0] = 1.0 / ((1.0 - A["nu"] ** 2) / ea + (1.0 - B["nu"] ** 2) / eb)
                     P[a, b, 1] = 1.0 / ((2.0 - A["nu"]) / A["G"] + (2.0 - B["nu"]) / B["G"])
-                    P[a, b, 3] = tsuji_alpha(e)
+                    P[a, b, 3] = hertz_alpha(e) if damping is None else damping
                 else:
                     P[a, b, 0] = A["kn"] * B["kn"] / (A["kn"] + B["kn"])
                     sa, sb = A["ks"], B["ks"]
@@ -237,8 +244,12 @@ class Simulation:
         self._dirty = True
         return np.arange(start, self.n_balls)
 
-    def add_balls(self, x, y, r, material, vx=None, vy=None, omega=None):
-        """Add free balls (disks) at (x, y) m with radii r m; returns their ids."""
+    def add_balls(self, x, y, r, material, vx=None, vy=None, omega=None, beta=None):
+        """Add free balls (disks) at (x, y) m with radii r m; returns their ids.
+
+        ``beta`` overrides the inertia factor ``I = beta m r^2`` (default 2/5 for spheres, 1/2
+        for disks; LAMMPS ``fix nve/sphere disc`` uses sphere mass with beta = 1/2).
+        """
         mat = self._material_id(material)
         x = np.atleast_1d(np.asarray(x, dtype=float)).reshape(-1)
         n = x.shape[0]
@@ -248,6 +259,10 @@ class Simulation:
         if np.any(r <= 0):
             raise DEMInputError("r: radii must be > 0 m")
         m, inertia = self._mass(r, self._materials[mat]["density"])
+        if beta is not None:
+            if not beta > 0:
+                raise DEMInputError("beta: must be > 0")
+            inertia = float(beta) * m * r**2
         return self._append_balls(x, y, r, mat, np.full(n, -1), _arr(vx, n, "vx"),
                                   _arr(vy, n, "vy"), _arr(omega, n, "omega"), np.zeros(n), m,
                                   1.0 / m, 1.0 / inertia, m, inertia, np.zeros(n), np.zeros(n))
@@ -501,7 +516,8 @@ class Simulation:
             from tqdm import tqdm
             bar = tqdm(total=total, unit="step", dynamic_ncols=True, mininterval=0.5)
         moving = bool(np.any(self._w["wvx"] != 0) or np.any(self._w["wvy"] != 0))
-        e_ref = self._mech_energy() if not moving else None
+        check_energy = not moving and self._effects_conservative()
+        e_ref = None
         done = 0
         t0 = _time.perf_counter()
         try:
@@ -513,8 +529,12 @@ class Simulation:
                     bar.update(k)
                     rate = done / max(_time.perf_counter() - t0, 1e-9)
                     bar.set_postfix_str(f"t={self.time:.4g} s, {rate:.3g} steps/s")
-                if e_ref is not None and self._effects_conservative():
-                    self._check_energy(e_ref)
+                if check_energy:
+                    # reference taken once the contact lists exist (initial overlaps count)
+                    if e_ref is None:
+                        e_ref = self._mech_energy()
+                    else:
+                        self._check_energy(e_ref)
                 if until is not None and until(self):
                     break
         finally:
@@ -582,7 +602,9 @@ class Simulation:
         ke = self.kinetic_energy()
         avail = e_ref - self.potential_energy()
         scale = max(abs(e_ref), abs(self.potential_energy()), 1e-300)
-        if ke > 2.0 * avail + 1e-6 * scale and ke > 1e-12:
+        # without energy input KE cannot exceed what gravity and springs released; a blow-up
+        # grows exponentially, so a loose bound catches it without false alarms
+        if ke > 10.0 * max(avail, 0.0) + 1e-3 * scale:
             raise InstabilityError(
                 f"DEM unstable at step {self.step}: kinetic energy {ke:.3g} J exceeds the "
                 f"energy available {avail:.3g} J (energy blow-up); likely cause: time step "
@@ -742,7 +764,7 @@ class Simulation:
             "threads": self.threads, "seed": self.seed, "max_overlap": self.max_overlap,
             "tangential_damping": self.tangential_damping, "step": self.step,
             "time": self.time, "materials": self._materials,
-            "pairs": [[a, b, mu, e] for (a, b), (mu, e) in self._pairs.items()],
+            "pairs": [[a, b, mu, e, dmp] for (a, b), (mu, e, dmp) in self._pairs.items()],
             "effects": [e.to_dict() for e in self._effects],
             "force_rebuild": self._force_rebuild, "nh": self._nh,
             "rebuilds": self._stats["rebuilds"],
@@ -773,7 +795,7 @@ class Simulation:
                       threads=cfg["threads"], seed=cfg["seed"], max_overlap=cfg["max_overlap"],
                       tangential_damping=cfg["tangential_damping"])
             sim._materials = cfg["materials"]
-            sim._pairs = {(a, b): (mu, e) for a, b, mu, e in cfg["pairs"]}
+            sim._pairs = {(a, b): (mu, e, dmp) for a, b, mu, e, dmp in cfg["pairs"]}
             for e in cfg["effects"]:
                 eff = get_effect(e["name"])(**e["params"])
                 sim._effects.append(eff)

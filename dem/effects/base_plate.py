@@ -22,5 +22,6 @@ class BasePlateFriction(Effect):
     def configure(self, sim):
         plate = sim._material_id(self.params["material"])
         for m in range(len(sim._materials)):
-            e = sim._pair_props(m, plate)[1]
-            sim.set_pair(m, plate, friction=float(self.params["friction"]), restitution=e)
+            _, e, dmp = sim._pair_props(m, plate)
+            sim.set_pair(m, plate, friction=float(self.params["friction"]), restitution=e,
+                         damping=dmp)
