@@ -343,64 +343,227 @@ def _clumps_run(ctx, sand, upstream, workdir):
 # ----------------------------------------------------------------------------- DEM
 def _dem_inputs(ctx, sand):
     rows = _lab_rows(ctx, sand)
-    return {"preset": ctx.preset, "settings": DEM_SETTINGS[ctx.preset],
+    return {"preset": ctx.preset, "settings": _settings(ctx),
             "model": ctx.study.model.to_dict(ctx.study.root), "seed": ctx.study.seed,
             "lab": rows, "options": ctx.options}
+
+
+def _settings(ctx) -> dict:
+    """Sweep points and seeds: the preset's, with the sweep's ends on the calibration
+    bracket so the calibration's first two evaluations come from the store."""
+    base = DEM_SETTINGS[ctx.preset]
+    lo, hi = ctx.study.model.bounds
+    if ctx.preset == "quick":
+        values = (lo, round((lo + hi) / 2, 6), hi)
+    else:
+        inner = tuple(v for v in base["frictions"] if lo < v < hi)
+        values = (lo, *inner, hi)
+    if ctx.study.model.calibrate != "friction":
+        values = (lo, round((lo + hi) / 2, 6), hi)
+    seeds = ctx.study.model.seeds or base["seeds"]
+    return {"values": values, "seeds": seeds}
+
+
+def sample_config(ctx, sand: str, grading: str, upstream: dict):
+    """The virtual repose test of one sand and grading built from the study's own data:
+    gradation from the sieve curve, density from G_s, grains from the clump library (plain
+    balls when the study has no clumps)."""
+    from labkit import simulate
+
+    curve = next((s["curve"] for s in upstream["sieve"]["samples"]
+                  if s["grading"] == grading), None)
+    if curve is None:
+        raise InputError(f"sand {sand!r}: no {grading} sieve sample", field="sieve_samples")
+    gradation = simulate.gradation_from_sieve(curve["size_mm"], curve["percent_finer"])
+    kw = {"sand": sand, "grading": grading, "gradation": gradation,
+          "specific_gravity": float(upstream["gs"]["gs_20c"]), "preset": ctx.preset}
+    clumps = upstream.get("clumps")
+    if clumps:
+        kw.update(shape="clumps", clump_library=str(ctx.out / clumps["library"]),
+                  balls_per_clump=int(clumps["balls"]))
+    else:
+        kw.update(shape="balls", balls_per_clump=1)
+    kw.update(ctx.options)
+    return simulate.ReposeConfig(**kw)
 
 
 def _calibrate_run(ctx, sand, upstream, workdir):
     from labkit import simulate
 
-    spec = ctx.study.sand(sand)
-    settings = DEM_SETTINGS[ctx.preset]
+    model = ctx.study.model
+    settings = _settings(ctx)
+    seeds = settings["seeds"]
     lab = {r["grading"]: r for r in _lab_rows(ctx, sand)}
     gradings = []
     for s in upstream["sieve"]["samples"]:
         grading = s["grading"]
-        cfg = simulate.ReposeConfig.for_sample(
-            sand=sand, grading=grading, gradation=s["curve"],
-            specific_gravity=upstream["gs"]["gs_20c"],
-            clumps=(ctx.out / upstream["clumps"]["library"]) if "clumps" in upstream else None,
-            preset=ctx.preset, seed=ctx.study.seed, **ctx.options)
-        sweep = simulate.sweep(cfg, ctx.study.model.calibrate, settings["frictions"],
-                               seeds=ctx.study.model.seeds or settings["seeds"],
-                               store=ctx.store, scheduler=ctx.scheduler)
-        row = {"grading": grading,
-               "curve": [{"value": p.value, "mean_deg": p.mean_deg, "spread_deg": p.spread_deg}
-                         for p in sweep.points]}
+        cfg = sample_config(ctx, sand, grading, upstream)
+        configs = [cfg.with_params({model.calibrate: v}) for v in settings["values"]]
+        runs = simulate.run_many(configs, seeds, scheduler=ctx.scheduler, store=ctx.store,
+                                 progress=True, log_dir=workdir / "runs")
+        n = len(runs) // len(configs)
+        curve = []
+        for k, v in enumerate(settings["values"]):
+            st = simulate.summarise_seeds(runs[k * n:(k + 1) * n])
+            curve.append({"value": v, "mean_deg": st["mean_deg"],
+                          "spread_deg": st["spread_deg"], "seeds": st["seeds"]})
+        row = {"grading": grading, "curve": curve,
+               "particles": int(runs[0].particles_total) if runs else None,
+               "wall_s": float(sum(r.wall_s for r in runs))}
         if grading in lab:
-            row["lab_deg"] = float(lab[grading]["repose_deg"])
-            cal = simulate.calibrate(cfg, ctx.study.model.calibrate, row["lab_deg"],
-                                     bounds=ctx.study.model.bounds, sweep=sweep,
-                                     store=ctx.store, scheduler=ctx.scheduler)
-            row.update({"value": cal.value, "uncertainty": cal.uncertainty,
-                        "note": cal.note})
+            target = float(lab[grading]["repose_deg"])
+            row["lab_deg"] = target
+            cal = simulate.calibrate_config(
+                cfg, target, param=model.calibrate, bracket=model.bounds, seeds=seeds,
+                measurement_sd_deg=float(lab[grading].get("repose_sd_deg")
+                                         or ctx.study.repeatability_deg),
+                scheduler=ctx.scheduler, store=ctx.store, log_dir=workdir / "runs")
+            row.update({"value": cal.value, "uncertainty": cal.sigma, "status": cal.status,
+                        "runs": cal.runs, "note": cal.statement})
         gradings.append(row)
-    del spec
-    return {"parameter": ctx.study.model.calibrate, "gradings": gradings}
+    return {"parameter": model.calibrate, "gradings": gradings, "seeds": seeds,
+            "preset": ctx.preset}
+
+
+#: Candidate effects the diagnosis tries, by the study file's names: the configuration
+#: value each switches, its "off" value (absent) and the strength of the probe runs (as
+#: samples/thesis/model.toml of the validation package).
+CANDIDATES = {
+    "rolling_resistance": {"param": "effects.rolling_resistance.mu_r", "off": 0.0,
+                           "probe": 0.1, "lower": 0.0, "upper": 1.0},
+    "base_friction": {"param": "base_friction", "off": "friction", "probe": 0.2,
+                      "lower": 0.0, "upper": 1.5},
+    "cohesion": {"param": "effects.cohesion.surface_energy", "off": 0.0, "probe": 0.002,
+                 "lower": 0.0, "upper": 1.0},
+}
 
 
 def _validate_inputs(ctx, target):
     if ctx.study.measurements is None:
         return None
+    mf = ctx.study.model.model_file
     return {"measurements": _need_file(ctx.study.measurements, "file", "study"),
-            "preset": ctx.preset, "model": ctx.study.model.to_dict(ctx.study.root),
-            "seed": ctx.study.seed, "options": ctx.options}
+            "model_file": _need_file(mf, "model_file", "study") if mf else None,
+            "preset": ctx.preset, "settings": _settings(ctx),
+            "model": ctx.study.model.to_dict(ctx.study.root),
+            "repeatability_deg": ctx.study.repeatability_deg, "seed": ctx.study.seed,
+            "options": ctx.options}
+
+
+def study_model(ctx, upstream, sands) -> dict:
+    """The validation package's model file (as a dict) for the study: the study's own
+    gradation, G_s and clumps per sand and grading (a lookup on a ``sample`` column), the
+    calibrated parameter and the candidate effects."""
+    from labkit.validation import read_model
+
+    model = ctx.study.model
+    settings = _settings(ctx)
+    lookup = {}
+    for sand in sands:
+        up = {k: v[sand] for k, v in upstream.items() if isinstance(v, dict) and sand in v}
+        for smp in up["sieve"]["samples"]:
+            cfg = sample_config(ctx, sand, smp["grading"], up).to_dict()
+            keep = ("gradation", "specific_gravity", "shape", "clump_library",
+                    "balls_per_clump", "preset", *ctx.options)
+            lookup[f"{sand} {smp['grading']}"] = {k: cfg[k] for k in keep
+                                                  if cfg.get(k) is not None}
+    lo, hi = model.bounds
+    if model.model_file is not None:
+        d = read_model(model.model_file).to_dict()
+    else:
+        free = {"name": model.calibrate, "start": round((lo + hi) / 2, 6),
+                "step": round(0.1 * (hi - lo), 6), "lower": lo, "upper": hi}
+        if model.per == "sand":
+            free["per"] = "sand"
+        n_balls = next((v.get("balls_per_clump") for v in lookup.values()), 1)
+        cands = []
+        for name in model.candidates:
+            if name in CANDIDATES:
+                cands.append({"name": name, **CANDIDATES[name]})
+            elif name in ("clump_balls", "balls_per_clump") and n_balls and n_balls > 1:
+                cands.append({"name": "balls_per_clump", "param": "balls_per_clump",
+                              "off": n_balls, "probe": max(1, n_balls // 2), "lower": 1,
+                              "upper": n_balls})
+            elif name not in ("clump_balls", "balls_per_clump"):
+                raise InputError(f"unknown candidate effect {name!r}; known: "
+                                 f"{', '.join([*CANDIDATES, 'clump_balls'])}",
+                                 file=ctx.study.file, field="candidates")
+        d = {"setup": {"preset": ctx.preset}, "calibrate": [free], "candidates": cands}
+    d["seeds"] = list(range(settings["seeds"]))
+    cond = d.setdefault("conditions", {})
+    cond.setdefault("columns", {}).update({"sand": "sand", "grading": "grading"})
+    cond.setdefault("lookup", {})["sample"] = lookup
+    for e in model.effects:
+        d.setdefault("effects", {}).setdefault(e, {})
+    return d
+
+
+def _validation(ctx, upstream, workdir, diagnose: bool):
+    import pandas as pd
+
+    from labkit.validation import ModelFile, read_measurements, validate, write_model
+    from labkit.validation.engine import dem_predictor
+
+    cal = upstream["calibrate"]
+    sands = [s for s in cal if s in upstream.get("sieve", {}) and s in upstream.get("gs", {})]
+    meas = pd.read_csv(ctx.study.measurements, comment="#")
+    for col in ("sand", "grading", "repose_deg"):
+        if col not in meas.columns:
+            raise InputError(f"missing column {col!r}", file=ctx.study.measurements,
+                             field=col)
+    left_out = sorted(set(meas["sand"]) - set(sands))
+    meas = meas[meas["sand"].isin(sands)].copy()
+    if meas.empty:
+        raise InputError("no measurement row of a sand whose DEM calibration completed",
+                         file=ctx.study.measurements)
+    meas["sample"] = meas["sand"] + " " + meas["grading"]
+    meas = meas.drop(columns=[c for c in ("sieve_range",) if c in meas.columns])
+    from labkit.fileio import write_csv
+
+    mpath = write_csv(workdir / "measurements.csv", meas)
+    table = read_measurements(mpath, repeatability_deg=ctx.study.repeatability_deg)
+    model = ModelFile.from_dict(study_model(ctx, upstream, sands), source="study model")
+    write_model(model, workdir / "model.toml")
+    predict = dem_predictor(store=ctx.store, scheduler=ctx.scheduler, progress=True)
+    res = validate(predict, model, table, run_diagnosis=diagnose)
+    return res, predict, left_out
 
 
 def _validate_run(ctx, target, upstream, workdir):
-    from labkit import validation
-
-    res = validation.validate_study(ctx.study, upstream, out=workdir, preset=ctx.preset,
-                                    store=ctx.store, scheduler=ctx.scheduler)
-    return res
+    res, predict, left_out = _validation(ctx, upstream, workdir, diagnose=False)
+    pred = res.predictions()
+    summ = res.summary()
+    rows = [{"sand": r["sand"], "grading": r["grading"], "measured_deg": r["measured_deg"],
+             "measured_sd_deg": r["measured_sd_deg"], "predicted_deg": r["predicted_deg"],
+             "spread_deg": r["seed_spread_deg"], "residual_deg": r["residual_deg"],
+             "z": r["z"], "flag": bool(r["disagree"])} for r in pred.to_dict("records")]
+    notes = [f"sand(s) left out (no calibration): {', '.join(left_out)}"] if left_out else []
+    return {"rows": rows, "rmse_deg": summ["rmse_deg"], "mae_deg": summ["mae_deg"],
+            "bias_deg": summ["bias_deg"], "chi2": summ["chi2"], "dof": summ["dof"],
+            "parameters": summ["parameters"], "parameter_se": summ["parameter_se"],
+            "warnings": summ["warnings"], "notes": notes, **predict.stats()}
 
 
 def _diagnose_run(ctx, target, upstream, workdir):
-    from labkit import validation
-
-    return validation.diagnose_study(ctx.study, upstream, out=workdir, preset=ctx.preset,
-                                     store=ctx.store, scheduler=ctx.scheduler)
+    # The calibration's runs are in the store, so re-validating costs only the signature
+    # runs; the validate step's cache keeps the two steps resumable separately.
+    res, predict, _ = _validation(ctx, upstream, workdir, diagnose=True)
+    d = res.diagnosis.to_dict()
+    cands = []
+    for r in d["ranking"]:
+        conf = [c["b"] if c["a"] == r["effect"] else c["a"] for c in d["confusable"]
+                if r["effect"] in (c["a"], c["b"])]
+        cands.append({"effect": r["effect"], "strength": r["strength"],
+                      "low": r["strength_lo"], "high": r["strength_hi"],
+                      "explained_fraction": r["explained"], "score": r["delta_bic"],
+                      "identifiability": r["identifiability"], "confusable_with": conf,
+                      "note": r.get("note")})
+    notes = [c["advice"] for c in d["confusable"]]
+    if d.get("follows"):
+        notes.append(f"the residual follows: {d['follows']}")
+    return {"verdict": f"{d['verdict']}: {d['message']}", "best": d["best"],
+            "candidates": cands, "notes": notes, "chi2": d["chi2"], "dof": d["dof"],
+            **predict.stats()}
 
 
 def default_steps() -> list[Step]:
@@ -415,7 +578,8 @@ def default_steps() -> list[Step]:
              needs=("sieve", "gs"), uses=("clumps",)),
         Step("validate", "Model against measurement", _validate_run, _validate_inputs,
              needs=("calibrate",), uses=("sieve", "gs", "shape", "clumps"), per_sand=False),
-        Step("diagnose", "Diagnosis", _diagnose_run, _validate_inputs, needs=("validate",),
+        Step("diagnose", "Diagnosis", _diagnose_run, _validate_inputs,
+             needs=("validate", "calibrate"), uses=("sieve", "gs", "clumps"),
              per_sand=False),
     ]
 
