@@ -25,7 +25,8 @@ from labkit.validation.synth import synthesize
 from labkit.validation.workflow import add_effects, validate
 
 __all__ = ["HiddenCase", "HiddenResult", "run_hidden", "STRENGTH_TOLERANCE",
-           "RMSE_FACTOR"]
+           "RMSE_FACTOR", "standard_design", "standard_model", "standard_truth",
+           "standard_cases"]
 
 #: Fitted strength must be within this fraction of the truth (issue 8).
 STRENGTH_TOLERANCE = 0.30
@@ -95,14 +96,16 @@ def _rel_ok(fitted, truth) -> bool:
 def run_hidden(predict, model: ModelFile, design: pd.DataFrame, case: HiddenCase, *,
                noise_deg: float = 0.5, noise_seed: int = 0,
                seeds: Sequence[int] | None = None, base_iter: int = 1,
-               after_iter: int = 3) -> HiddenResult:
+               after_iter: int = 3, truth_predict=None) -> HiddenResult:
     """Synthesise, diagnose, add the named effect, re-calibrate; check issue 8's criteria.
 
     ``base_iter`` Gauss-Newton steps for the base model (its sensitivities at the start
     values are shared between cases); ``after_iter`` for the model with the effect.
+    ``truth_predict`` runs the truth (default ``predict``; e.g. an in-process DEM for an
+    effect registered only in this process).
     """
-    meas = synthesize(predict, case.truth, design, noise_deg=noise_deg, seed=noise_seed,
-                      seeds=seeds)
+    meas = synthesize(truth_predict or predict, case.truth, design, noise_deg=noise_deg,
+                      seed=noise_seed, seeds=seeds)
     table = MeasurementTable.from_frame(meas, source=f"<synth {case.name}>")
     res = validate(predict, model, table, seeds=seeds, max_iter=base_iter,
                    signatures_at="start")
@@ -150,3 +153,82 @@ def run_hidden(predict, model: ModelFile, design: pd.DataFrame, case: HiddenCase
         out.update(rmse_after=rmse1, strength_diagnosed=diag, strength_fitted=fitted,
                    truth_value=case.truth_value)
     return HiddenResult(**out, failures=tuple(failures))
+
+
+# ---------------------------------------------------------------- the standard DEM check
+#: Conditions of the standard design: a 2^(4-1) fractional factorial (8 tests) in which
+#: shape, base plate, grain size and humidity vary independently (humidity = the product
+#: of the other three factors, so every main effect is orthogonal to the others).
+SIEVE_RANGES = {
+    "No.16-No.40": {"grading": "uniform"},
+    "No.40-No.70": {"grading": "custom", "gradation": [[0.21, 0.42, 1.0]]},
+}
+D50_MM = {"No.16-No.40": 0.8, "No.40-No.70": 0.3}
+
+
+def standard_design() -> pd.DataFrame:
+    """The 8-test design (conditions only)."""
+    rows = []
+    for bpc in (1, 4):
+        for mat in ("glass", "rubber"):
+            for sieve in ("No.16-No.40", "No.40-No.70"):
+                sign = ((bpc == 4) == (mat == "rubber")) == (sieve == "No.40-No.70")
+                rows.append({"test_id": f"T{len(rows) + 1}", "balls_per_clump": bpc,
+                             "base_material": mat, "sieve_range": sieve,
+                             "d50_mm": D50_MM[sieve],
+                             "humidity": "humid" if sign else "dry"})
+    return pd.DataFrame(rows)
+
+
+def standard_model(setup: dict, *, seeds=(1, 2), friction_start=0.5,
+                   probes: dict | None = None) -> ModelFile:
+    """Base model of the standard check: one global friction; candidates rolling
+    resistance, base-plate friction per base material, cohesion, balls per clump."""
+    pr = {"rolling_resistance": 0.1, "base_friction": 0.25, "cohesion": 5e-4}
+    pr.update(probes or {})
+    return ModelFile.from_dict({
+        "seeds": list(seeds), "setup": dict(setup),
+        "conditions": {"columns": {"balls_per_clump": "balls_per_clump"},
+                       "lookup": {"sieve_range": SIEVE_RANGES}},
+        "calibrate": [{"name": "friction", "start": friction_start, "step": 0.1,
+                       "lower": 0.05, "upper": 1.5}],
+        "candidates": [
+            {"name": "rolling_resistance", "param": "effects.rolling_resistance.mu_r",
+             "off": 0.0, "probe": pr["rolling_resistance"], "lower": 0.0, "upper": 1.0,
+             "separate_by": ["balls_per_clump", "sphericity"]},
+            {"name": "base_friction", "param": "base_friction", "off": "friction",
+             "probe": pr["base_friction"], "per": "base_material", "lower": 0.0,
+             "upper": 1.5, "separate_by": ["base_material"]},
+            {"name": "cohesion", "param": "effects.cohesion.surface_energy", "off": 0.0,
+             "probe": pr["cohesion"], "lower": 0.0, "upper": 0.1,
+             "separate_by": ["d50_mm", "sieve_range"]},
+        ]})
+
+
+def standard_truth(setup: dict, *, friction=0.6, seeds=(1, 2), effects=None,
+                   lookup=None) -> ModelFile:
+    """A truth on the standard design: friction plus the given effects / lookups."""
+    lk = {"sieve_range": SIEVE_RANGES}
+    lk.update(lookup or {})
+    return ModelFile.from_dict({
+        "seeds": list(seeds), "setup": {**setup, "friction": friction},
+        "effects": effects or {},
+        "conditions": {"columns": {"balls_per_clump": "balls_per_clump"}, "lookup": lk}})
+
+
+def standard_cases(setup: dict, *, seeds=(1, 2), friction=0.6, rolling=0.2,
+                   base_glass=0.1, cohesion=1e-3) -> list[HiddenCase]:
+    """No effect, rolling resistance, base-plate friction (glass plate), cohesion."""
+    def t(**kw):
+        return standard_truth(setup, friction=friction, seeds=seeds, **kw)
+
+    return [
+        HiddenCase("no hidden effect", t(), None),
+        HiddenCase("rolling_resistance", t(effects={"rolling_resistance": {"mu_r": rolling}}),
+                   "rolling_resistance", rolling),
+        HiddenCase("base_friction", t(lookup={"base_material": {
+            "glass": {"base_friction": base_glass}, "rubber": {}}}),
+            "base_friction", {"glass": base_glass}),
+        HiddenCase("cohesion", t(effects={"cohesion": {"surface_energy": cohesion}}),
+                   "cohesion", cohesion),
+    ]

@@ -2,6 +2,7 @@
 add the effect -> error falls. The DEM versions are in test_hidden_dem.py."""
 
 import itertools
+import math
 
 import numpy as np
 import pandas as pd
@@ -128,3 +129,40 @@ def test_run_hidden_checks_issue_criteria():
                      HiddenCase("rr-wrong", cases[0].truth, "rolling_resistance", 0.3),
                      noise_seed=3, base_iter=6)
     assert not bad.passed and "within 30 %" in bad.failures[0]
+
+
+def test_signatures_per_label_and_off_named_parameter():
+    from labkit.validation.diagnose import measure_signatures
+    from labkit.validation.fit import calibrate
+
+    table, model, _ = run_case(truth())
+    m = ModelFile.from_dict({**MODEL, "candidates": [
+        {"name": "bf", "param": "effects.base_friction.mu", "off": "friction", "probe": 0.3,
+         "per": "base_material", "lower": 0.0, "upper": 2.0}]})
+    cal = calibrate(toy_predict, m, table)
+    (sig,) = measure_signatures(toy_predict, m, table, cal)
+    mu = cal.theta[0]
+    # toy: angle(mu_b) - angle(absent, mu_b = 0.5) = -5 (exp(-0.3/0.2) - exp(-0.5/0.2));
+    # the signature divides by probe - off = 0.3 - calibrated friction
+    expect = -5 * (math.exp(-1.5) - math.exp(-2.5)) / (0.3 - mu)
+    assert sig.levels == ("glass", "rubber")
+    glass = (table.frame["base_material"] == "glass").to_numpy()
+    assert sig.matrix[glass, 0] == pytest.approx(np.full(glass.sum(), expect), rel=1e-9)
+    assert np.all(sig.matrix[glass, 1] == 0) and np.all(sig.matrix[~glass, 0] == 0)
+    assert sig.off == pytest.approx(mu)
+    # the toy's scatter is common to both sides, so the signature has no seed noise
+    assert sig.noise_ratio == pytest.approx(0.0, abs=1e-9)
+
+
+def test_signatures_at_start_reuse_the_start_runs():
+    calls = []
+
+    def counting(configs, seeds):
+        calls.append(len(configs) * len(seeds))
+        return toy_predict(configs, seeds)
+
+    table, model, _ = run_case(truth(effects={"cohesion": {"gamma": 0.5}}))
+    res = validate(counting, model, table, signatures_at="start")
+    # first call: the start values; the last three: one batch per candidate
+    assert calls[-3:] == [16, 16, 16]
+    assert res.diagnosis.best == "cohesion"

@@ -1,0 +1,90 @@
+"""Hidden-effect benchmark: for each hidden effect of the standard 8-test design, the
+diagnosis's ranking, the fitted strength against the truth and the RMSE before/after.
+
+Run:  python benchmarks/diagnose_hidden.py [--seeds 1,2] [--count 120] [--store PATH]
+      [--write-sample samples/hidden]
+
+``--write-sample DIR`` also writes the shipped hidden-effect example (measurements,
+model, design) from one of the truths below; the truth itself is only in this script.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from labkit.fileio import write_csv  # noqa: E402
+from labkit.validation.engine import DemPredictor  # noqa: E402
+from labkit.validation.hidden import (  # noqa: E402
+    run_hidden,
+    standard_cases,
+    standard_design,
+    standard_model,
+    standard_truth,
+)
+from labkit.validation.modelfile import write_model  # noqa: E402
+from labkit.validation.synth import synthesize  # noqa: E402
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seeds", default="1,2", help="DEM seeds per row (comma list)")
+    ap.add_argument("--count", type=int, default=120, help="grains per pour")
+    ap.add_argument("--noise", type=float, default=0.5, help="measurement noise, deg")
+    ap.add_argument("--store", default="out/bench_hidden/runs.sqlite", help="run store")
+    ap.add_argument("--workers", type=int, default=None, help="local processes")
+    ap.add_argument("--write-sample", default=None, metavar="DIR",
+                    help="also write the shipped hidden-effect sample into DIR")
+    args = ap.parse_args(argv)
+    seeds = tuple(int(s) for s in args.seeds.split(","))
+    setup = {"preset": "quick", "particle_count": args.count}
+    predict = DemPredictor(store=args.store, workers=args.workers, progress=True)
+    model = standard_model(setup, seeds=seeds)
+    t0 = time.perf_counter()
+    results = []
+    for case in standard_cases(setup, seeds=seeds):
+        t = time.perf_counter()
+        r = run_hidden(predict, model, standard_design(), case, noise_deg=args.noise,
+                       noise_seed=11)
+        results.append(r)
+        print(r.line(), f"[{time.perf_counter() - t:.0f} s]", flush=True)
+    print(f"\n{'case':<22s} {'verdict':<18s} {'first':<20s} {'strength fit / truth':<28s}"
+          f" {'RMSE before':>11s} {'after':>6s}")
+    for r in results:
+        st = "-" if r.truth_value is None else f"{_v(r.strength_fitted)} / {_v(r.truth_value)}"
+        after = "-" if r.rmse_after is None else f"{r.rmse_after:.2f}"
+        print(f"{r.case:<22s} {r.verdict:<18s} {r.ranking[0]:<20s} {st:<28s}"
+              f" {r.rmse_before:11.2f} {after:>6s}  {'ok' if r.passed else 'FAIL'}")
+    print(f"\nnoise {args.noise} deg; seeds {seeds}; {args.count} grains; "
+          f"runs new {predict.runs_new}, reused {predict.runs_cached}; "
+          f"wall {time.perf_counter() - t0:.0f} s")
+    print("rerun: python benchmarks/diagnose_hidden.py " + " ".join(argv or sys.argv[1:]))
+    if args.write_sample:
+        write_sample(Path(args.write_sample), predict, setup, seeds, args.noise)
+    return 0 if all(r.passed for r in results) else 1
+
+
+def _v(x):
+    if isinstance(x, dict):
+        return ",".join(f"{k}={v:.3g}" for k, v in x.items())
+    return f"{x:.3g}"
+
+
+def write_sample(out: Path, predict, setup, seeds, noise):
+    """The shipped example: its truth (one effect the model lacks) stays here."""
+    truth = standard_truth(setup, seeds=seeds, friction=0.55,
+                           effects={"rolling_resistance": {"mu_r": 0.15}})
+    design = standard_design()
+    meas = synthesize(predict, truth, design, noise_deg=noise, seed=2026)
+    write_csv(out / "design.csv", design)
+    write_csv(out / "measurements.csv", meas)
+    write_model(standard_model(setup, seeds=seeds), out / "model.toml")
+    print(f"wrote {out}/design.csv, measurements.csv, model.toml")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
