@@ -102,6 +102,10 @@ def find_baseline(lum, *, source: str = "image", step: int = 4, seed: int = 0) -
     sub = vgrad(2.5)[:, cols]
     sub[: max(2, H // 10)] = 0  # the plate is not at the very top
     sub[-2:] = 0
+    # one candidate per edge: keep only the local maxima along each column
+    peak = np.zeros_like(sub, dtype=bool)
+    peak[1:-1] = (sub[1:-1] >= sub[:-2]) & (sub[1:-1] > sub[2:])
+    sub = np.where(peak, sub, 0.0)
     k = 8
     cand = np.argsort(-sub, axis=0)[:k]  # rows of the k strongest positive edges
     strength = np.take_along_axis(sub, cand, axis=0)
@@ -127,6 +131,11 @@ def find_baseline(lum, *, source: str = "image", step: int = 4, seed: int = 0) -
         n = np.unique(cc[inl]).size
         if n > best_n:
             best, best_n = (a, b), n
+            # least squares through this line's inliers, so the refinement starts on it
+            if inl.sum() >= 2:
+                bb, aa = np.polyfit(cc[inl], rr[inl], 1)
+                if abs(bb) <= max_slope:
+                    best = (aa, bb)
     if best is None or best_n < MIN_EDGE_COLUMNS * cols.size:
         raise InputError(f"no plate edge found (straight edge across {best_n} of {cols.size} "
                          "sampled columns); give base_row in the manifest", file=source,
@@ -146,6 +155,9 @@ def find_baseline(lum, *, source: str = "image", step: int = 4, seed: int = 0) -
         off = np.where(np.abs(den) > 1e-9, 0.5 * (y0 - y2) / np.where(den == 0, 1, den), 0.0)
         rs = rp + np.clip(off, -1, 1)
         good = (y1 > 0) & (np.abs(rs - pred) <= 1.5)
+        if good.sum() < MIN_EDGE_COLUMNS * cols.size:
+            raise InputError("no plate edge found (the edge line could not be refined); give "
+                             "base_row in the manifest", file=source, field="base_row")
         A = np.column_stack([np.ones(good.sum()), cols[good]])
         a, b = np.linalg.lstsq(A, rs[good], rcond=None)[0]
     return Baseline(row0=float(a), slope=float(b), method="detected",
