@@ -36,7 +36,8 @@ DUAL_FINES_MAX_PERCENT = 12.0
 GRAVEL_CU_MIN = 4.0
 #: Well-graded sand: Cu >= 6 (Table 1, SW).
 SAND_CU_MIN = 6.0
-#: Well graded when 1 <= Cc <= 3 (Table 1, GW and SW).
+#: Well graded when 1 <= Cc <= 3 (Table 1, GW and SW). The thesis (Section 3.1.2.2) writes
+#: the bounds as strict (Cu > 6, 1 < Cc < 3); labkit follows D2487, where they are inclusive.
 CC_MIN = 1.0
 CC_MAX = 3.0
 #: "with sand" / "with gravel" in the group name from 15 % of the other coarse fraction

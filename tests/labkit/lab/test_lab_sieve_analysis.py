@@ -172,3 +172,17 @@ def test_gradation_contract_for_dem():
     assert g.sizes_m == pytest.approx((1.18e-3, 0.425e-3))
     # mass between 1.18 and 0.425 mm is 99 %; below 0.425 mm 1 %.
     assert g.mass_fractions == ((1.18, 0.425, 0.99), (0.425, 0.0, 0.01))
+
+
+def test_atterberg_limits_on_the_sheet_decide_the_dual_symbol(tmp_path):
+    # 500 g: No. 4 0, No. 40 300, No. 200 160, pan 40 -> fines 40/500 = 8 %: dual symbol.
+    # LL 35, PI 15: A-line 0.73 (35 - 20) = 10.95 <= 15 and PI > 7 -> CL -> SP-SC.
+    p = tmp_path / "s.csv"
+    rows = [("No. 4", 0), ("No. 40", 300), ("No. 200", 160), ("pan", 40)]
+    p.write_text("sample,sieve,retained_g,initial_dry_mass_g,liquid_limit_percent,"
+                 "plasticity_index_percent\n"
+                 + "".join(f"A,{s},{m},500,35,15\n" for s, m in rows))
+    (r,) = [sieve_analysis(t) for t in read_sieve_sheet(p)]
+    assert r.fines_percent == pytest.approx(8.0) and r.fines_type == "CL"
+    assert r.uscs.symbol == "SP-SC" and r.uscs.name == "Poorly graded sand with clay"
+    assert "A-line" in r.uscs.decision_path[0]
