@@ -44,6 +44,15 @@ def plot_gradation(results, title: str = "Gradation"):
     for p in (10, 30, 60):
         ax.axhline(p, color="0.8", lw=0.6, zorder=0)
     ax.set_xscale("log")
+    # Label the sieves actually used (plain mm), not powers of ten.
+    sizes = sorted({s for r in results for s in r.gradation.sizes_mm})
+    if sizes:
+        from matplotlib.ticker import NullFormatter, NullLocator
+
+        ax.xaxis.set_minor_locator(NullLocator())
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_xticks(sizes)
+        ax.set_xticklabels([f"{s:g}" for s in sizes], rotation=45, fontsize=8)
     ax.set_xlabel("sieve opening (mm)")
     ax.set_ylabel("percent finer by mass (%)")
     ax.set_ylim(0, 100)
