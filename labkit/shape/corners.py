@@ -31,8 +31,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from labkit.shape._kernels import fit_circle_kernel
 from labkit.shape.contour import curvature_closed
-from labkit.shape.geometry import fit_circle
+from labkit.shape.geometry import Circle
 
 __all__ = ["Corner", "corner_circles", "roundness_from_corners",
            "CURVATURE_SMOOTHING", "CORNER_CURVATURE", "FIT_TOLERANCE", "FIT_TOLERANCE_PX",
@@ -45,12 +46,14 @@ CURVATURE_SMOOTHING = 0.05
 #: (Wadell: corners are sharper than the inscribed circle; a stadium's end is exactly 1).
 CORNER_CURVATURE = 0.75
 #: Largest distance of a corner's points from its circle, fraction of r_inscribed ...
-FIT_TOLERANCE = 0.0025
+FIT_TOLERANCE = 0.002
 #: ... but not below this many pixels (the noise of a sub-pixel contour).
-FIT_TOLERANCE_PX = 0.12
+FIT_TOLERANCE_PX = 0.1
 #: A fitted circle larger than this many r_inscribed is not a corner; between 1 and this
 #: it counts as r_inscribed (Wadell caps corner radii at the inscribed radius).
 CORNER_MAX_RADIUS = 1.08
+#: Running-mean window of the fit residuals (fraction of r_inscribed along the outline).
+RESIDUAL_WINDOW = 0.0
 #: A corner's arc starts this long on each side of its curvature peak (fraction of r_in).
 MIN_HALF_ARC = 0.04
 
@@ -73,10 +76,12 @@ def _take(xy, lo, hi):
     return xy[idx]
 
 
-def _max_residual(pts):
-    c = fit_circle(pts, iterations=4)
-    d = np.hypot(pts[:, 0] - c.x, pts[:, 1] - c.y)
-    return float(np.abs(d - c.r).max()), c
+def _max_residual(pts, w=1):
+    """Largest local-mean distance of the points from their fitted circle (a running mean
+    over ``w`` points, so that one noisy point need not end a corner)."""
+    cx, cy, r, worst = fit_circle_kernel(np.ascontiguousarray(pts[:, 0]),
+                                         np.ascontiguousarray(pts[:, 1]), 4, w)
+    return float(worst), Circle(float(cx), float(cy), float(r))
 
 
 def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
@@ -112,6 +117,7 @@ def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
     tol = max(FIT_TOLERANCE * r_in, FIT_TOLERANCE_PX if noise is None else noise)
     taken = np.zeros(n, bool)
     m0 = max(int(np.ceil(MIN_HALF_ARC * r_in / ds)), 2)
+    w = max(int(round(RESIDUAL_WINDOW * r_in / ds)), 1)
     corners = []
     for c in cand:
         if taken[c]:
@@ -124,7 +130,7 @@ def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
             hi -= 1
         if hi - lo < 4:
             continue
-        res, circ = _max_residual(_take(xy, lo, hi))
+        res, circ = _max_residual(_take(xy, lo, hi), w)
         step_l = step_r = max((hi - lo) // 4, 1)
         grow_l = grow_r = True
         while grow_l or grow_r:
@@ -134,7 +140,7 @@ def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
                 new = lo - step_l
                 ok = new > hi - n and not taken[np.arange(new, lo) % n].any()
                 if ok:
-                    r2, c2 = _max_residual(_take(xy, new, hi))
+                    r2, c2 = _max_residual(_take(xy, new, hi), w)
                     ok = r2 <= tol
                 if ok:
                     lo, circ = new, c2
@@ -147,7 +153,7 @@ def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
                 new = hi + step_r
                 ok = new < lo + n and not taken[np.arange(hi + 1, new + 1) % n].any()
                 if ok:
-                    r2, c2 = _max_residual(_take(xy, lo, new))
+                    r2, c2 = _max_residual(_take(xy, lo, new), w)
                     ok = r2 <= tol
                 if ok:
                     hi, circ = new, c2
@@ -173,6 +179,36 @@ def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
         corners.append(Corner(circ.x, circ.y, min(circ.r, r_in), int(lo % n), int(hi % n),
                               excluded))
     corners.sort(key=lambda k: k.start)
+    return _merge_adjacent(xy, corners, tol, w, cut, m0)
+
+
+def _merge_adjacent(xy, corners, tol, w, cut, m0):
+    """Join neighbouring corners that one circle fits (an arc split by noise)."""
+    n = len(xy)
+    changed = True
+    while changed and len(corners) > 1:
+        changed = False
+        for i in range(len(corners)):
+            a, b = corners[i], corners[(i + 1) % len(corners)]
+            if a is b:
+                break
+            gap = (b.start - a.stop) % n
+            if gap > 2:
+                continue
+            lo = a.start
+            hi = a.start + ((b.stop - a.start) % n)
+            if hi - lo + 1 >= n:
+                continue
+            res, c = _max_residual(_take(xy, lo, hi), w)
+            if res > tol:
+                continue
+            excluded = a.excluded or b.excluded
+            merged = Corner(c.x, c.y, min(c.r, max(a.r, b.r, c.r)), a.start, b.stop, excluded)
+            merged = Corner(c.x, c.y, c.r, a.start, b.stop, excluded)
+            keep = [k for j, k in enumerate(corners) if j not in (i, (i + 1) % len(corners))]
+            corners = sorted(keep + [merged], key=lambda k: k.start)
+            changed = True
+            break
     return corners
 
 

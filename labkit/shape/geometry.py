@@ -93,24 +93,30 @@ def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.nd
 
 
 def convex_hull(xy: np.ndarray) -> np.ndarray:
-    """Convex hull vertices, counter-clockwise (Andrew's monotone chain)."""
-    pts = np.unique(np.asarray(xy, float), axis=0)
+    """Convex hull vertices, counter-clockwise (Qhull; a point or a segment is returned as
+    its distinct points).
+
+    Examples
+    --------
+    >>> convex_hull(np.array([[0, 0], [1, 0], [0.5, 0.2], [1, 1], [0, 1]], float)).shape
+    (4, 2)
+    """
+    from scipy.spatial import ConvexHull, QhullError
+
+    pts = np.asarray(xy, float)
     if len(pts) <= 2:
-        return pts
-
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower, upper = [], []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
-            lower.pop()
-        lower.append(p)
-    for p in pts[::-1]:
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
-            upper.pop()
-        upper.append(p)
-    return np.array(lower[:-1] + upper[:-1])
+        return np.unique(pts, axis=0)
+    try:
+        h = ConvexHull(pts)
+    except QhullError:  # collinear or coincident points
+        u = np.unique(pts, axis=0)
+        if len(u) <= 2:
+            return u
+        d = u - u.mean(axis=0)
+        axis = np.linalg.svd(d, full_matrices=False)[2][0]
+        t = d @ axis
+        return u[[int(np.argmin(t)), int(np.argmax(t))]]
+    return pts[h.vertices]
 
 
 def _circle2(a, b):
@@ -155,32 +161,14 @@ def minimum_enclosing_circle(xy: np.ndarray, seed: int = 0) -> Circle:
     >>> round(c.x, 6), round(c.y, 6), round(c.r, 6)   # half the diagonal sqrt(20)/2
     (2.0, 1.0, 2.236068)
     """
+    from labkit.shape._kernels import mec_kernel
+
     pts = convex_hull(xy)
     if len(pts) == 1:
         return Circle(float(pts[0, 0]), float(pts[0, 1]), 0.0)
     rng = np.random.default_rng(seed)
-    pts = pts[rng.permutation(len(pts))].tolist()
-    eps = 1e-12
-    cx, cy, r = _circle2(pts[0], pts[1])
-    scale = 1.0 + eps
-
-    def out(p, cx, cy, r):
-        return np.hypot(p[0] - cx, p[1] - cy) > r * scale + eps
-
-    for i in range(2, len(pts)):
-        p = pts[i]
-        if not out(p, cx, cy, r):
-            continue
-        cx, cy, r = p[0], p[1], 0.0
-        for j in range(i):
-            q = pts[j]
-            if not out(q, cx, cy, r):
-                continue
-            cx, cy, r = _circle2(p, q)
-            for k in range(j):
-                s = pts[k]
-                if out(s, cx, cy, r):
-                    cx, cy, r = _circle3(p, q, s)
+    pts = np.ascontiguousarray(pts[rng.permutation(len(pts))])
+    cx, cy, r = mec_kernel(pts[:, 0].copy(), pts[:, 1].copy())
     return Circle(float(cx), float(cy), float(r))
 
 
@@ -198,7 +186,7 @@ def largest_inscribed_circle(xy: np.ndarray, seed_xy=None, tol: float | None = N
     seed_xy : sequence of (x, y), optional
         Starting centres (for instance distance-transform maxima of the grain's mask).
     tol : float, optional
-        Final step of the search (default 1e-4 of the polygon's size).
+        Final step of the search (default 1e-6 of the polygon's size).
 
     Notes
     -----
@@ -218,7 +206,7 @@ def largest_inscribed_circle(xy: np.ndarray, seed_xy=None, tol: float | None = N
     b = np.roll(xy, -1, axis=0)
     span = float(np.ptp(xy, axis=0).max())
     if tol is None:
-        tol = 1e-4 * span
+        tol = 1e-6 * span
     if seed_xy is None:
         seeds, cell = _raster_seeds(xy)
     else:
@@ -332,29 +320,16 @@ def fit_circle(xy: np.ndarray, iterations: int = 6) -> Circle:
     >>> round(c.x, 6), round(c.y, 6), round(c.r, 6)
     (3.0, -1.0, 2.0)
     """
-    x, y = xy[:, 0], xy[:, 1]
-    mx, my = x.mean(), y.mean()
-    u, v = x - mx, y - my
-    A = np.column_stack([u, v, np.ones_like(u)])
-    rhs = u * u + v * v
-    sol, *_ = np.linalg.lstsq(A, rhs, rcond=None)
-    a, b = sol[0] / 2, sol[1] / 2
-    r = np.sqrt(max(sol[2] + a * a + b * b, 1e-300))
-    for _ in range(iterations):
-        dx, dy = u - a, v - b
-        d = np.hypot(dx, dy)
-        d = np.maximum(d, 1e-300)
-        res = d - r
-        J = np.column_stack([-dx / d, -dy / d, -np.ones_like(d)])
-        step, *_ = np.linalg.lstsq(J, -res, rcond=None)
-        a, b, r = a + step[0], b + step[1], r + step[2]
-        if np.abs(step).max() < 1e-12 * max(r, 1.0):
-            break
-    return Circle(float(a + mx), float(b + my), float(abs(r)))
+    from labkit.shape._kernels import fit_circle_kernel
+
+    pts = np.asarray(xy, float)
+    cx, cy, r, _ = fit_circle_kernel(np.ascontiguousarray(pts[:, 0]),
+                                     np.ascontiguousarray(pts[:, 1]), iterations, 1)
+    return Circle(float(cx), float(cy), float(r))
 
 
 def min_area_rectangle(xy: np.ndarray) -> tuple[float, float, float]:
-    """Minimum-area bounding rectangle by rotating the hull onto each edge.
+    """Minimum-area bounding rectangle (rotating calipers, OpenCV ``minAreaRect``).
 
     Returns ``(length, width, angle_rad)`` with length >= width.
 
@@ -364,14 +339,7 @@ def min_area_rectangle(xy: np.ndarray) -> tuple[float, float, float]:
     >>> round(L, 9), round(W, 9)
     (4.0, 2.0)
     """
-    h = convex_hull(xy)
-    e = np.roll(h, -1, axis=0) - h
-    ang = np.arctan2(e[:, 1], e[:, 0])
-    c, s = np.cos(ang), np.sin(ang)
-    px = h[:, 0][None] * c[:, None] + h[:, 1][None] * s[:, None]
-    py = -h[:, 0][None] * s[:, None] + h[:, 1][None] * c[:, None]
-    w = px.max(axis=1) - px.min(axis=1)
-    hgt = py.max(axis=1) - py.min(axis=1)
-    k = int(np.argmin(w * hgt))
-    L, W = max(w[k], hgt[k]), min(w[k], hgt[k])
-    return float(L), float(W), float(ang[k])
+    import cv2
+
+    (_, _), (w, h), ang = cv2.minAreaRect(np.asarray(xy, np.float32))
+    return float(max(w, h)), float(min(w, h)), float(np.radians(ang))

@@ -37,14 +37,15 @@ from labkit.shape.geometry import (
     polygon_perimeter,
 )
 
-__all__ = ["GrainResult", "GrainGeometry", "CSV_FIELDS", "measure_contour", "measure_mask",
+__all__ = ["GrainResult", "GrainGeometry", "ImageResult", "CSV_FIELDS", "measure_contour",
+           "measure_image", "measure_mask",
            "measure_outline", "OUTLINE_SMOOTHING", "OUTLINE_SMOOTHING_PX"]
 
 #: Light smoothing of the outline before any measure (std. dev. along the curve), as a
 #: fraction of the equivalent radius ...
 OUTLINE_SMOOTHING = 0.006
 #: ... and not below this many pixels (removes the pixel-scale noise of the contour).
-OUTLINE_SMOOTHING_PX = 0.7
+OUTLINE_SMOOTHING_PX = 1.2
 #: Gaussian blur of a binary mask before its 0.5 iso-line is taken (pixels).
 MASK_BLUR_PX = 1.5
 #: Noise floor of a binary mask's contour (pixels; see :func:`measure_contour`).
@@ -266,3 +267,57 @@ def measure_mask(mask, px_per_mm: float, *, sample: str = "", image: str = "",
         out.append(measure_contour(xy, px_per_mm, sample=sample, image=image,
                                    grain=len(out) + 1, noise_px=MASK_NOISE_PX))
     return out
+
+
+@dataclass(frozen=True, eq=False)
+class ImageResult:
+    """Every grain of one photo and what segmentation left out."""
+
+    grains: list
+    polarity: str
+    excluded_border: int
+    excluded_specks: int
+    failed_grains: int = 0
+
+
+def measure_image(image, px_per_mm: float, *, sample: str = "", image_name: str = "",
+                  min_grain_px: int | None = None, split_touching: bool = True) -> ImageResult:
+    """Segment a photo (:func:`labkit.shape.segment.segment_image`) and measure each grain.
+
+    Parameters
+    ----------
+    image : 2-D or 3-D array
+        8/16-bit or float, gray or RGB; grains dark on light or light on dark.
+    px_per_mm : float
+        Pixels per millimetre (> 0).
+    min_grain_px : int, optional
+        Smaller components are specks (default
+        :data:`labkit.shape.segment.MIN_GRAIN_PX`).
+    """
+    from labkit.shape.segment import MIN_GRAIN_PX, segment_image
+
+    if not (np.isfinite(px_per_mm) and px_per_mm > 0):
+        raise InputError(f"px_per_mm must be a number > 0, got {px_per_mm!r}",
+                         field="px_per_mm")
+    seg = segment_image(image, min_grain_px=min_grain_px or MIN_GRAIN_PX,
+                        split_touching=split_touching)
+    out, failed = [], 0
+    for reg in seg.grains:
+        xy = contour_from_field(reg.field, reg.level, offset=reg.offset)
+        if xy is None or len(xy) < 16:
+            failed += 1
+            continue
+        cut = None
+        if reg.split:
+            rows = np.clip(np.round(-xy[:, 1] - reg.offset[0]).astype(int), 0,
+                           reg.cut.shape[0] - 1)
+            cols = np.clip(np.round(xy[:, 0] - reg.offset[1]).astype(int), 0,
+                           reg.cut.shape[1] - 1)
+            cut = reg.cut[rows, cols]
+        try:
+            out.append(measure_contour(xy, px_per_mm, sample=sample, image=image_name,
+                                       grain=len(out) + 1, cut=cut, split=reg.split,
+                                       seed_xy=reg.seed_xy))
+        except (ValueError, FloatingPointError, np.linalg.LinAlgError):
+            failed += 1
+    return ImageResult(out, seg.polarity, seg.excluded_border, seg.excluded_specks, failed)

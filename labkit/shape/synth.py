@@ -45,6 +45,7 @@ __all__ = [
     "Photo",
     "render_photo",
     "random_photo",
+    "write_photo_folder",
 ]
 
 
@@ -499,3 +500,35 @@ def random_photo(seed: int, n_grains: int = 6, inscribed_px: float = 70.0,
         positions[1] = (x + grains[0].inscribed_radius + grains[1].inscribed_radius - 1.0, y)
     return render_photo(grains, positions, shape, angles=angles,
                         seed=int(rng.integers(0, 2**31)), **render)
+
+
+def write_photo_folder(folder, n_photos: int = 4, seed: int = 0, n_grains: int = 6,
+                       inscribed_px: float = 70.0, shape=(1000, 1400), px_per_mm: float = 100.0,
+                       **kw):
+    """Write ``n_photos`` random photos (PNG; odd ones light on dark) and ``truth.csv``
+    (image, grain, x_px, y_px, roundness, sphericity, ...) into ``folder``; returns the truth
+    as a DataFrame. Used by the tests, the benchmark and ``samples/grains``."""
+    from pathlib import Path
+
+    import cv2
+    import pandas as pd
+
+    from labkit.fileio import atomic_path, write_csv
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for i in range(n_photos):
+        opts = dict(kw)
+        opts.setdefault("dark_on_light", i % 2 == 0)
+        p = random_photo(seed * 1000 + i, n_grains=n_grains, inscribed_px=inscribed_px,
+                         shape=shape, **opts)
+        name = f"photo_{i + 1:03d}.png"
+        with atomic_path(folder / name) as tmp:
+            img = p.image if p.image.ndim == 2 else cv2.cvtColor(p.image, cv2.COLOR_RGB2BGR)
+            cv2.imwrite(str(tmp), img)
+        for t in p.truth:
+            rows.append({"image": name, **t, "px_per_mm": px_per_mm})
+    truth = pd.DataFrame(rows)
+    write_csv(folder / "truth.csv", truth, float_format="%.6g")
+    return truth

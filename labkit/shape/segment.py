@@ -1,0 +1,305 @@
+"""Segmentation of grain photos: polarity, uneven light, touching grains, border and specks.
+
+Steps (:func:`segment_image`):
+
+1. gray level in [0, 1] (8 or 16 bit, gray or colour);
+2. polarity: the background is the class (Otsu) that holds most of the image border;
+3. illumination: a quadratic surface is fitted to the background pixels and divided out;
+   the image is then rescaled to a *grain field* f, 0 on the background and 1 in the
+   grains;
+4. mask f > 1/2 (after a Gaussian of :data:`DENOISE_PX`), holes filled; components under
+   the minimum size are specks, components touching the image border are excluded
+   (both counted);
+5. touching grains: a component that is not convex enough is split by a distance-transform
+   watershed; two parts stay one grain unless the neck between them is narrower than
+   :data:`NECK_RATIO` of the smaller part's inscribed radius;
+6. per grain, a local field (other grains blanked) and its own iso-level (midway between
+   the grain's interior level and the background ring round it), from which
+   :func:`labkit.shape.contour.contour_from_field` takes the sub-pixel outline; outline
+   points on a watershed cut are flagged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import ndimage
+
+from labkit.errors import InputError
+
+__all__ = ["GrainRegion", "Segmentation", "to_gray", "detect_polarity", "segment_image",
+           "DENOISE_PX", "NECK_RATIO", "MIN_GRAIN_PX", "SOLIDITY_SPLIT"]
+
+#: Gaussian denoising of the grain field before contouring (pixels).
+DENOISE_PX = 1.0
+#: Split two parts of a component when neck half-width < NECK_RATIO x the smaller
+#: part's largest distance-transform value.
+NECK_RATIO = 0.7
+#: Components with fewer pixels than this are specks (default; ``min_grain_px``).
+MIN_GRAIN_PX = 300
+#: Components with solidity (area / convex-hull area) above this are not tested for
+#: splitting.
+SOLIDITY_SPLIT = 0.96
+
+
+@dataclass(frozen=True, eq=False)
+class GrainRegion:
+    """One grain ready for contouring: a local field, its iso-level and its cut mask."""
+
+    field: np.ndarray
+    level: float
+    offset: tuple[int, int]
+    cut: np.ndarray
+    seed_xy: tuple[float, float]
+    split: bool
+    area_px: int
+
+
+@dataclass(frozen=True, eq=False)
+class Segmentation:
+    """All grains of a photo and what was left out."""
+
+    grains: list
+    polarity: str
+    excluded_border: int
+    excluded_specks: int
+    labels: np.ndarray = field(repr=False)
+
+
+def to_gray(image: np.ndarray) -> np.ndarray:
+    """Gray level in [0, 1] as float32 from an 8/16-bit or float, gray/RGB/RGBA image.
+
+    Examples
+    --------
+    >>> to_gray(np.array([[0, 65535]], np.uint16)).tolist()
+    [[0.0, 1.0]]
+    """
+    img = np.asarray(image)
+    if img.ndim == 3:
+        if img.shape[2] == 4:
+            img = img[..., :3]
+        if img.shape[2] == 3:
+            w = np.array([0.299, 0.587, 0.114], np.float32)
+            img = img.astype(np.float32) @ w
+        elif img.shape[2] == 1:
+            img = img[..., 0]
+    if img.ndim != 2:
+        raise InputError(f"expected a 2-D gray or RGB image, got shape {np.shape(image)}")
+    if np.issubdtype(np.asarray(image).dtype, np.integer):
+        full = float(np.iinfo(np.asarray(image).dtype).max)
+    else:
+        full = float(np.nanmax(img)) if np.nanmax(img) > 1 else 1.0
+    return (np.asarray(img, np.float32) / full).astype(np.float32)
+
+
+def _otsu(values: np.ndarray) -> float:
+    from skimage.filters import threshold_otsu
+
+    return float(threshold_otsu(np.asarray(values, np.float32), nbins=256))
+
+
+def detect_polarity(gray: np.ndarray) -> str:
+    """``"dark_on_light"`` or ``"light_on_dark"``: the image border is mostly background.
+
+    Examples
+    --------
+    >>> img = np.full((50, 50), 0.9); img[20:30, 20:30] = 0.2
+    >>> detect_polarity(img)
+    'dark_on_light'
+    """
+    t = _otsu(gray[::2, ::2].ravel())
+    b = np.concatenate([gray[:3].ravel(), gray[-3:].ravel(), gray[:, :3].ravel(),
+                        gray[:, -3:].ravel()])
+    return "dark_on_light" if np.mean(b > t) >= 0.5 else "light_on_dark"
+
+
+def _fit_background(gray, bg_mask, step=16):
+    H, W = gray.shape
+    yy, xx = np.mgrid[0:H:step, 0:W:step]
+    sel = bg_mask[::step, ::step]
+    v = gray[::step, ::step][sel]
+    if v.size < 20:
+        return np.full_like(gray, float(np.median(gray[bg_mask])) if bg_mask.any() else 1.0)
+    u, w = xx[sel] / W - 0.5, yy[sel] / H - 0.5
+    A = np.column_stack([np.ones_like(u), u, w, u * u, u * w, w * w])
+    coef, *_ = np.linalg.lstsq(A, v, rcond=None)
+    # one robust pass: drop background samples far from the surface (shadows, dust)
+    r = v - A @ coef
+    keep = np.abs(r) < 3 * 1.4826 * np.median(np.abs(r)) + 1e-6
+    if keep.sum() > 20:
+        coef, *_ = np.linalg.lstsq(A[keep], v[keep], rcond=None)
+    # the surface is smooth: evaluate it on a coarse grid and interpolate
+    import cv2
+
+    gh, gw = max(H // step, 2), max(W // step, 2)
+    U, V = np.meshgrid((np.arange(gw, dtype=np.float32) + 0.5) / gw - 0.5,
+                       (np.arange(gh, dtype=np.float32) + 0.5) / gh - 0.5)
+    coarse = (coef[0] + coef[1] * U + coef[2] * V + coef[3] * U * U + coef[4] * U * V
+              + coef[5] * V * V).astype(np.float32)
+    return cv2.resize(coarse, (W, H), interpolation=cv2.INTER_LINEAR)
+
+
+def grain_field(gray: np.ndarray) -> tuple[np.ndarray, str]:
+    """Illumination-corrected grain field (0 background, about 1 in grains) and polarity."""
+    polarity = detect_polarity(gray)
+    t = _otsu(gray[::4, ::4].ravel())
+    fg0 = gray < t if polarity == "dark_on_light" else gray > t
+    bg_mask = ~_dilate(fg0, 4)
+    model = _fit_background(gray, bg_mask)
+    lo = max(float(np.median(model[::16, ::16])) * 0.05, 1e-4)
+    corr = gray / np.maximum(model, lo)
+    t1 = _otsu(corr[::4, ::4].ravel())
+    fg1 = corr < t1 if polarity == "dark_on_light" else corr > t1
+    inner = _erode(fg1, 3)[::2, ::2]
+    c2 = corr[::2, ::2]
+    fg_level = float(np.median(c2[inner])) if inner.any() else \
+        (float(np.median(corr[fg1])) if fg1.any() else 0.0)
+    if abs(fg_level - 1.0) < 1e-3:
+        return np.zeros_like(gray), polarity
+    return ((corr - 1.0) / (fg_level - 1.0)).astype(np.float32), polarity
+
+
+def _split_component(own: np.ndarray):
+    """Watershed split of one component; returns (labels, n) of the parts."""
+    from skimage.feature import peak_local_max
+    from skimage.segmentation import watershed
+
+    edt = ndimage.distance_transform_edt(own)
+    dmax = float(edt.max())
+    peaks = peak_local_max(edt, min_distance=max(3, int(0.35 * dmax)),
+                           threshold_abs=0.35 * dmax, labels=own.astype(int),
+                           exclude_border=False)
+    if len(peaks) < 2:
+        return own.astype(int), 1
+    markers = np.zeros(own.shape, int)
+    for i, (r, c) in enumerate(peaks, start=1):
+        markers[r, c] = i
+    lab = watershed(-edt, markers, mask=own)
+    n = int(lab.max())
+    peak_d = np.array([edt[lab == i].max() for i in range(1, n + 1)])
+    # neck between each pair of adjacent parts: the largest EDT on their common boundary
+    parent = list(range(n + 1))
+
+    def find(a):
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    necks = {}
+    H, W = lab.shape
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        if dc >= 0:
+            la, lb = lab[dr:, dc:], lab[:H - dr, :W - dc]
+            ea, eb = edt[dr:, dc:], edt[:H - dr, :W - dc]
+        else:
+            la, lb = lab[dr:, :W + dc], lab[:H - dr, -dc:]
+            ea, eb = edt[dr:, :W + dc], edt[:H - dr, -dc:]
+        m = (la != lb) & (la > 0) & (lb > 0)
+        for x, y, d in zip(la[m], lb[m], np.minimum(ea[m], eb[m]), strict=True):
+            key = (int(min(x, y)), int(max(x, y)))
+            if d > necks.get(key, 0.0):
+                necks[key] = float(d)
+    for (x, y), d in sorted(necks.items(), key=lambda kv: -kv[1]):
+        if d >= NECK_RATIO * min(peak_d[x - 1], peak_d[y - 1]):
+            parent[find(x)] = find(y)
+    roots = {}
+    out = np.zeros_like(lab)
+    for i in range(1, n + 1):
+        r = find(i)
+        roots.setdefault(r, len(roots) + 1)
+        out[lab == i] = roots[r]
+    return out, len(roots)
+
+
+def segment_image(image: np.ndarray, *, min_grain_px: int = MIN_GRAIN_PX,
+                  split_touching: bool = True) -> Segmentation:
+    """Find the grains of a photo (see the module notes for the steps)."""
+    gray = to_gray(image)
+    if gray.shape[0] < 16 or gray.shape[1] < 16:
+        raise InputError(f"image too small ({gray.shape[1]} x {gray.shape[0]} px)")
+    f, polarity = grain_field(gray)
+    import cv2
+
+    fs = cv2.GaussianBlur(f, (0, 0), DENOISE_PX, borderType=cv2.BORDER_REPLICATE)
+    raw = fs > 0.5
+    lab, n = ndimage.label(raw, structure=np.ones((3, 3)))
+    H, W = raw.shape
+    grains, n_border, n_speck = [], 0, 0
+    labels = np.zeros((H, W), np.int32)
+    next_label = 1
+    parts = []
+    for k, sl in enumerate(ndimage.find_objects(lab), start=1):
+        if sl is None:
+            continue
+        own = ndimage.binary_fill_holes(lab[sl] == k)
+        area = int(own.sum())
+        if area < min_grain_px:
+            n_speck += 1
+            continue
+        if sl[0].start == 0 or sl[1].start == 0 or sl[0].stop == H or sl[1].stop == W:
+            n_border += 1
+            continue
+        sub, m = own.astype(int), 1
+        if split_touching and _solidity(own) < SOLIDITY_SPLIT:
+            sub, m = _split_component(own)
+        view = labels[sl]
+        view[own] = (sub[own] + next_label - 1).astype(np.int32)
+        for j in range(1, m + 1):
+            parts.append((next_label + j - 1, sl, m > 1))
+        next_label += m
+    for lbl, sl, was_split in parts:
+        r0, r1 = max(sl[0].start - 10, 0), min(sl[0].stop + 10, H)
+        c0, c1 = max(sl[1].start - 10, 0), min(sl[1].stop + 10, W)
+        L = labels[r0:r1, c0:c1]
+        own = L == lbl
+        area = int(own.sum())
+        if area < min_grain_px:
+            n_speck += 1
+            continue
+        other = (L > 0) & ~own
+        near = _dilate(own, 3)
+        fcrop = f[r0:r1, c0:c1]
+        fld = np.where(near & ~other, fs[r0:r1, c0:c1], 0.0)
+        inner = _erode(own, 3)
+        fg = float(np.median(fcrop[inner])) if inner.sum() > 10 else 1.0
+        ring = _dilate(own, 8) & ~near & ~_dilate(L > 0, 3)
+        bg = float(np.median(fcrop[ring])) if ring.sum() > 10 else 0.0
+        level = 0.5 * (fg + bg)
+        cut = _dilate(other, 2) if was_split else np.zeros_like(own)
+        edt = ndimage.distance_transform_edt(own)
+        rr, cc = np.unravel_index(int(np.argmax(edt)), edt.shape)
+        grains.append(GrainRegion(fld, level, (r0, c0), cut, (float(c0 + cc), -float(r0 + rr)),
+                                  was_split, area))
+    return Segmentation(grains, polarity, n_border, n_speck, labels)
+
+
+def _disk(r: int):
+    import cv2
+
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+
+
+def _dilate(mask: np.ndarray, r: int) -> np.ndarray:
+    import cv2
+
+    return cv2.dilate(mask.astype(np.uint8), _disk(r)).astype(bool)
+
+
+def _erode(mask: np.ndarray, r: int) -> np.ndarray:
+    import cv2
+
+    return cv2.erode(mask.astype(np.uint8), _disk(r), borderValue=0).astype(bool)
+
+
+def _solidity(own: np.ndarray) -> float:
+    """Area / convex-hull area of the component's outer pixel-centre contour."""
+    import cv2
+
+    cnts, _ = cv2.findContours(own.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if not cnts:
+        return 1.0
+    c = max(cnts, key=len)
+    hull = cv2.contourArea(cv2.convexHull(c))
+    return float(cv2.contourArea(c) / hull) if hull > 0 else 1.0
