@@ -104,6 +104,7 @@ class Simulation:
         self.time = 0.0
         self._materials = []
         self._pairs = {}
+        self._coef = {}
         self._effects = []
         z = np.zeros(0)
         zi = np.zeros(0, np.int64)
@@ -180,11 +181,15 @@ class Simulation:
             raise DEMInputError(f"material: id {m} not defined (add_material first)")
         return m
 
-    def set_pair(self, a, b, friction=0.5, restitution=1.0, damping=None):
+    def set_pair(self, a, b, friction=0.5, restitution=1.0, damping=None, normal_coef=None,
+                 shear_coef=None):
         """Friction coefficient and restitution of the material pair (a, b), symmetric.
 
         ``damping`` overrides the damping factor D of ``c_n = D sqrt(m* k)`` (Hertz: alpha;
-        linear: 2 zeta) instead of deriving it from ``restitution``.
+        linear: 2 zeta) instead of deriving it from ``restitution``. ``normal_coef`` and
+        ``shear_coef`` override the pair stiffness coefficients mixed from the materials
+        (Hertz: E* and G* in Pa; linear: kn and ks in N/m), e.g. to reproduce another code's
+        convention.
         """
         a, b = self._material_id(a), self._material_id(b)
         if not friction >= 0:
@@ -193,8 +198,13 @@ class Simulation:
             raise DEMInputError("set_pair: restitution must be in (0, 1]")
         if damping is not None and not damping >= 0:
             raise DEMInputError("set_pair: damping must be >= 0")
-        self._pairs[(min(a, b), max(a, b))] = (float(friction), float(restitution),
-                                               None if damping is None else float(damping))
+        for name, v in (("normal_coef", normal_coef), ("shear_coef", shear_coef)):
+            if v is not None and not v > 0:
+                raise DEMInputError(f"set_pair: {name} must be > 0")
+        key = (min(a, b), max(a, b))
+        self._pairs[key] = (float(friction), float(restitution),
+                            None if damping is None else float(damping))
+        self._coef[key] = (normal_coef, shear_coef)
         self._dirty = True
 
     def _pair_props(self, a, b):
@@ -218,6 +228,11 @@ class Simulation:
                     sa, sb = A["ks"], B["ks"]
                     P[a, b, 1] = 0.0 if sa + sb == 0 else sa * sb / (sa + sb)
                     P[a, b, 3] = 2.0 * zeta_from_restitution(e)
+                kc, sc = self._coef.get((min(a, b), max(a, b)), (None, None))
+                if kc is not None:
+                    P[a, b, 0] = kc
+                if sc is not None:
+                    P[a, b, 1] = sc
                 P[a, b, 2] = mu
                 P[a, b, 4] = self.tangential_damping
         return P
@@ -765,6 +780,7 @@ class Simulation:
             "tangential_damping": self.tangential_damping, "step": self.step,
             "time": self.time, "materials": self._materials,
             "pairs": [[a, b, mu, e, dmp] for (a, b), (mu, e, dmp) in self._pairs.items()],
+            "coef": [[a, b, kc, sc] for (a, b), (kc, sc) in self._coef.items()],
             "effects": [e.to_dict() for e in self._effects],
             "force_rebuild": self._force_rebuild, "nh": self._nh,
             "rebuilds": self._stats["rebuilds"],
@@ -796,6 +812,7 @@ class Simulation:
                       tangential_damping=cfg["tangential_damping"])
             sim._materials = cfg["materials"]
             sim._pairs = {(a, b): (mu, e, dmp) for a, b, mu, e, dmp in cfg["pairs"]}
+            sim._coef = {(a, b): (kc, sc) for a, b, kc, sc in cfg["coef"]}
             for e in cfg["effects"]:
                 eff = get_effect(e["name"])(**e["params"])
                 sim._effects.append(eff)
