@@ -56,9 +56,9 @@ def run_export(args) -> int:
         raise InputError("nothing to export: give --sieve and/or --gs sheets")
     sieve_results, gs_results = [], []
     # Everything is read and computed before anything is written.
-    for sheet in expand_sheets(args.sieve):
+    for sheet in expand_sheets(args.sieve, column="sieve"):
         sieve_results.extend(analyse_sieve_sheet(sheet))
-    for sheet in expand_sheets(args.gs):
+    for sheet in expand_sheets(args.gs, column="flask_soil_water"):
         gs_results.extend(analyse_pycnometer_sheet(sheet))
     target = out_dir(args) / args.name
     write_ags(target, sieve_results=sieve_results, gs_results=gs_results,

@@ -44,7 +44,7 @@ def register(subparsers) -> None:
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("sheets", nargs="+", metavar="SHEET",
                    help="pycnometer sheet (.csv or .xlsx; masses in g, temperature in deg C) "
-                        "or a folder of sheets")
+                        "or a folder (its sheets with a flask_soil_water_g column)")
     p.add_argument("--spread-limit", type=float, metavar="PERCENT",
                    default=rules.GS_SPREAD_LIMIT_PERCENT_THESIS,
                    help="trials agree when (max - min) / mean is at most this, percent "
@@ -82,7 +82,7 @@ def print_table(sheet, results) -> None:
 def run(args) -> int:
     from labkit.lab.gs import analyse_pycnometer_sheet
 
-    sheets = expand_sheets(args.sheets)
+    sheets = expand_sheets(args.sheets, column="flask_soil_water")
     if not sheets:
         raise InputError("no .csv or .xlsx sheets found in " + ", ".join(args.sheets))
     range_limit = args.range_limit if args.range_limit and args.range_limit > 0 else None

@@ -47,7 +47,8 @@ def register(subparsers) -> None:
                     "fines (% passing No. 200), USCS group (ASTM D2487), sieving loss.",
         epilog=EPILOG, formatter_class=_raw())
     p.add_argument("sheets", nargs="+", metavar="SHEET",
-                   help="sieve sheet (.csv or .xlsx; masses in g) or a folder of sheets")
+                   help="sieve sheet (.csv or .xlsx; masses in g) or a folder (its sieve "
+                        "sheets: those with a 'sieve' column)")
     p.add_argument("--loss-limit", type=float, metavar="PERCENT",
                    default=rules.SIEVING_LOSS_LIMIT_PERCENT_THESIS,
                    help="flag a sieving loss above this, percent of the initial dry mass "
@@ -66,14 +67,30 @@ def _raw():
     return argparse.RawDescriptionHelpFormatter
 
 
-def expand_sheets(paths) -> list[Path]:
-    """Sheet paths; a folder stands for its .csv/.xlsx files (sorted)."""
+def expand_sheets(paths, column: str | None = None) -> list[Path]:
+    """Sheet paths; a folder stands for its .csv/.xlsx files (sorted).
+
+    With ``column``, a folder's sheets whose header lacks that column, with or without a unit
+    suffix (another command's sheets, e.g. a pycnometer sheet beside the sieve sheets), are
+    skipped; a sheet that cannot be read at all is kept, so that it is reported as a failure.
+    Files named explicitly are always kept.
+    """
+    from labkit.lab.sheets import read_table
+
     out = []
     for p in map(Path, paths):
-        if p.is_dir():
-            out.extend(sorted(q for q in p.iterdir() if q.suffix.lower() in SHEET_SUFFIXES))
-        else:
+        if not p.is_dir():
             out.append(p)
+            continue
+        for q in sorted(q for q in p.iterdir() if q.suffix.lower() in SHEET_SUFFIXES):
+            if column is not None:
+                try:
+                    cols = read_table(q).columns
+                    if not any(c == column or c.startswith(column + "_") for c in cols):
+                        continue
+                except InputError:
+                    pass
+            out.append(q)
     return out
 
 
@@ -142,7 +159,7 @@ def write_outputs(folder: Path, stem: str, results, figure: bool) -> list[Path]:
 def run(args) -> int:
     from labkit.lab.sieve import analyse_sieve_sheet
 
-    sheets = expand_sheets(args.sheets)
+    sheets = expand_sheets(args.sheets, column="sieve")
     if not sheets:
         raise InputError("no .csv or .xlsx sheets found in " + ", ".join(args.sheets))
     done, failures = [], []

@@ -81,9 +81,17 @@ def test_folder_argument(tmp_path, capsys):
     folder.mkdir()
     (folder / "a.csv").write_text((SHEETS / "sieve_uniform.csv").read_text())
     (folder / "notes.txt.md").write_text("ignored")
+    # another command's sheet in the folder is skipped, not reported
+    (folder / "p.csv").write_text((SHEETS / "pycnometer.csv").read_text())
     assert main(["sieve", str(folder), "--out", str(tmp_path / "o"), "--json",
                  "--no-figure"]) == 0
     assert len(json.loads(capsys.readouterr().out)) == 5
+    # an unreadable sheet in the folder is reported, the good one still processed: exit 2
+    (folder / "z.csv").write_text("")
+    assert main(["sieve", str(folder), "--out", str(tmp_path / "o"), "--json",
+                 "--no-figure"]) == 2
+    captured = capsys.readouterr()
+    assert len(json.loads(captured.out)) == 5 and "z.csv: empty file" in captured.err
 
 
 def test_help_names_units():
