@@ -14,7 +14,8 @@ Sheet format
 The first row is the header; lines before it that start with ``#`` are comments (the shipped
 samples say there how they were constructed). Column names carry their unit: masses in grams
 (``retained_g``; ``_kg`` is accepted and converted, but one sheet uses one unit), temperatures in
-deg C (``temperature_c``). A header like ``Retained (g)`` is read as ``retained_g``. A column
+deg C (``temperature_c``). Commas, semicolons (then ``1,18`` is read as 1.18) or tabs separate
+the cells of a CSV sheet. A header like ``Retained (g)`` is read as ``retained_g``. A column
 without its unit (``retained``) or with mixed units is an error, as is anything else a lab
 sheet can get wrong: every error is an :class:`~labkit.errors.InputError` naming the file, the
 data row (1 = first row under the header, as a spreadsheet user counts) and the column.
@@ -52,6 +53,7 @@ __all__ = [
 FINES_TYPES = ("ML", "MH", "CL", "CH", "CL-ML")
 
 _MASS_UNITS = {"g": 1.0, "kg": 1000.0}
+_DECIMAL_COMMA = re.compile(r"^\s*(-?\d+),(\d+)\s*$")
 _TEMPERATURE_UNITS = {"c": 1.0, "degc": 1.0}
 _PERCENT_UNITS = {"percent": 1.0, "pct": 1.0}
 
@@ -121,9 +123,13 @@ def _csv_lines(p: Path) -> list[list[str]]:
     header = lines[0]
     delimiter = max([",", ";", "\t"], key=header.count)
     try:
-        return [list(r) for r in csv.reader(io.StringIO("\n".join(lines)), delimiter=delimiter)]
+        rows = [list(r) for r in csv.reader(io.StringIO("\n".join(lines)), delimiter=delimiter)]
     except csv.Error as exc:
         raise InputError(f"malformed CSV: {exc}", file=p) from None
+    if delimiter == ";":
+        # A semicolon sheet comes from a decimal-comma locale: "1,18" is 1.18.
+        rows = [[_DECIMAL_COMMA.sub(r"\1.\2", c) for c in r] for r in rows]
+    return rows
 
 
 def _xlsx_lines(p: Path) -> list[list[str]]:

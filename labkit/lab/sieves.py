@@ -6,7 +6,7 @@ Public API
   ``standard_designation`` (``"1.18 mm"``); the pan is ``Sieve.PAN`` (opening 0).
 - :data:`E11_SIEVES` -- the series, coarsest first, from ``data/astm_e11.csv``.
 - :func:`parse_sieve` -- ``"No. 16"``, ``"No.16"``, ``"#16"``, ``"3/8 in"``, ``"1 1/2 in"``,
-  ``"1.18 mm"``, ``"1.18"``, ``"425 um"``, ``"pan"`` -> :class:`Sieve`.
+  ``"1.18 mm"``, ``"1.18"``, ``"425 um"``, ``"No. 16 (1.18 mm)"``, ``"pan"`` -> :class:`Sieve`.
 - :func:`sieve_by_opening` -- the E11 sieve of an opening in mm.
 
 A bare number is an opening in millimetres (``"16"`` is the 16 mm sieve, not No. 16). An
@@ -78,6 +78,7 @@ E11_SIEVES: tuple[Sieve, ...] = _load_series()
 _PAN_WORDS = {"pan", "bottom pan", "receiver", "receiver pan"}
 _NUMBER_RE = re.compile(r"^(?:no\.?|#|n°)\s*(\d+(?:\s+1/2)?)$")
 _INCH_RE = re.compile(r'^(.+?)\s*(?:in\.?|inch|inches|")$')
+_BOTH_RE = re.compile(r"^([^()]+?)\s*\(([^()]+)\)$")
 _MM_RE = re.compile(r"^(\d+(?:\.\d*)?|\.\d+)\s*(mm|um|µm|μm)?$")
 
 
@@ -157,6 +158,15 @@ def parse_sieve(text, *, file=None, row=None, field="sieve") -> Sieve:
                 "opening ('1.18 mm', '1.18', '425 um') or 'pan'")
     if norm in _PAN_WORDS:
         return Sieve.PAN
+    both = _BOTH_RE.match(norm)
+    if both:
+        # "No. 16 (1.18 mm)": both halves must name the same sieve.
+        a = parse_sieve(both.group(1), file=file, row=row, field=field)
+        b = parse_sieve(both.group(2), file=file, row=row, field=field)
+        if a != b:
+            raise InputError(f"sieve {raw!r}: {a.designation} is {a.standard_designation}, "
+                             f"not {b.standard_designation}", file=file, row=row, field=field)
+        return a
     m = _NUMBER_RE.match(norm)
     if m:
         key = " ".join(m.group(1).split())

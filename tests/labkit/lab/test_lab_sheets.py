@@ -46,6 +46,12 @@ def test_comment_lines_and_header_with_units_in_brackets(tmp_path):
     assert t.retained_g == (1.0, 2.0) and t.initial_dry_mass_g is None
 
 
+def test_semicolon_sheet_with_decimal_commas(tmp_path):
+    text = "sample;sieve;retained_g\nA;1,18;12,5\nA;No. 40;87,5\n"
+    t = read_sieve_sheet(write(tmp_path, text)).tests[0]
+    assert t.sieves[0].designation == "No. 16" and t.retained_g == (12.5, 87.5)
+
+
 def test_kilograms_are_converted(tmp_path):
     text = "sample,sieve,retained_kg,initial_dry_mass_kg\nA,No. 16,0.1,0.5\nA,No. 40,0.4,0.5\n"
     t = read_sieve_sheet(write(tmp_path, text)).tests[0]

@@ -12,6 +12,7 @@ from labkit.lab.sieves import E11_SIEVES, parse_sieve, sieve_by_opening
     ("3/8 in", 9.5), ('3/8"', 9.5), ("3/8in", 9.5), ("1 1/2 in", 37.5), ("1-1/2 in", 37.5),
     ("No. 200", 0.075), ("75 um", 0.075), ("0.075", 0.075), ("No. 4", 4.75),
     ("No. 3 1/2", 5.6), ("16", 16.0), (1.18, 1.18), (0.425, 0.425),
+    ("No. 16 (1.18 mm)", 1.18), ("3/8 in (9.5 mm)", 9.5),
 ])
 def test_designations(text, mm):
     assert parse_sieve(text).opening_mm == mm
@@ -46,6 +47,7 @@ def test_series_is_strictly_decreasing():
     ("sieve 16", "expected a U.S. sieve number"),
     ("", "expected"),
     ("5/7 in", "not an ASTM E11 inch designation"),
+    ("No. 16 (0.425 mm)", "No. 16 is 1.18 mm, not 425 um"),
 ])
 def test_unknown_designations(text, fragment):
     with pytest.raises(InputError) as info:
