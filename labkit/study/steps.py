@@ -312,7 +312,7 @@ def _clumps_run(ctx, sand, upstream, workdir):
     rng = "No.16-No.40" if "No.16-No.40" in outlines else sorted(outlines)[0]
     results, failures = clumps.build_from_outlines(
         ctx.out / outlines[rng], n_balls=m.balls_per_clump, templates=m.templates,
-        seed=ctx.study.seed, curve_ns=(1, 2, m.balls_per_clump, 2 * m.balls_per_clump))
+        seed=ctx.study.seed, curve_ns=tuple(sorted({1, 2, m.balls_per_clump})))
     if not results:
         raise InputError("; ".join(failures) or f"sand {sand!r}: no clump built")
     res = results[0]

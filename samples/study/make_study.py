@@ -2,11 +2,12 @@
 
 Everything here is **constructed** (the thesis publishes results, not raw records):
 
-- ``sheets/sieve.csv``: a sieve sheet per sand and grading (uniform No.16-40 and the
-  thesis's mix of equal masses of No.10-16, No.16-40, No.40-70; Sile's mix is No.16-40 +
-  No.40-70, sec. 5.3), 750 g samples (the repose test's mass), retained masses spread over
-  the sieves inside each fraction, a little oversize/undersize and a sieving loss < 1 %;
-- ``sheets/pycnometer.csv``: three 500 mL pycnometer trials per sand at 20 C whose G_s
+- ``sheets/<sand>_sieve.csv``: a sieve sheet per sand with a sample per grading (uniform
+  No.16-40 and the thesis's mix of equal masses of No.10-16, No.16-40, No.40-70; Sile's mix
+  is No.16-40 + No.40-70, sec. 5.3), 750 g samples (the repose test's mass), retained
+  masses spread over the sieves inside each fraction, a little undersize and a sieving
+  loss < 1 %;
+- ``sheets/<sand>_pycnometer.csv``: three 500 mL pycnometer trials per sand at 20 C whose G_s
   (W_s / (W_s + W_fw - W_fs), ASTM D854) rounds to thesis Table 3.4;
 - ``grains/<sand>/<range>/*.jpg``: synthetic grain photos (``labkit.shape.synth``), grains of
   analytically known R and S drawn around the thesis's means (Tables 4.1-4.3), 30 grains for
@@ -115,20 +116,19 @@ def sieve_rows(rng, sand, grading):
     return rows
 
 
-def write_sieve_sheet(path, rng):
+def write_sieve_sheet(path, rng, sand):
     buf = io.StringIO()
     buf.write("# Constructed sieve sheet (samples/study): 750 g samples of the thesis's gradings\n"
               "# (uniform No.16-40; mix of equal masses of No.10-16, No.16-40, No.40-70, Sile:\n"
               "# No.16-40 + No.40-70). Raw masses are constructed, not lab records.\n")
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["sample", "sieve", "retained_g", "initial_dry_mass_g"])
-    for sand in SANDS:
-        for grading in ("uniform", "well"):
-            w.writerows(sieve_rows(rng, sand, grading))
+    for grading in ("uniform", "well"):
+        w.writerows(sieve_rows(rng, sand, grading))
     path.write_text(buf.getvalue())
 
 
-def write_pycnometer_sheet(path, rng):
+def write_pycnometer_sheet(path, rng, sand):
     """Three trials per sand at 20 C (K = 1): W_fs = W_s + W_fw - W_s / G_trial."""
     buf = io.StringIO()
     buf.write("# Constructed pycnometer sheet (samples/study): 500 mL flasks, 100 g oven-dry\n"
@@ -136,15 +136,14 @@ def write_pycnometer_sheet(path, rng):
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["sample", "trial", "dry_soil_g", "flask_water_g", "flask_soil_water_g",
                 "temperature_c"])
-    for sand in SANDS:
-        g = GS[sand]
-        # trial scatter +-0.2 %, mean exactly g (within the 2 % rule)
-        dev = np.array([-0.002, 0.0007, 0.0013]) * g
-        for k, dg in enumerate(rng.permutation(dev), 1):
-            ws = round(100.0 + rng.uniform(-0.3, 0.3), 2)
-            wfw = round(655.0 + rng.uniform(-2, 2), 2)
-            wfs = round(ws + wfw - ws / (g + dg), 2)
-            w.writerow([sand, k, f"{ws:.2f}", f"{wfw:.2f}", f"{wfs:.2f}", "20.0"])
+    g = GS[sand]
+    # trial scatter +-0.2 %, mean exactly g (within the 2 % rule)
+    dev = np.array([-0.002, 0.0007, 0.0013]) * g
+    for k, dg in enumerate(rng.permutation(dev), 1):
+        ws = round(100.0 + rng.uniform(-0.3, 0.3), 2)
+        wfw = round(655.0 + rng.uniform(-2, 2), 2)
+        wfs = round(ws + wfw - ws / (g + dg), 2)
+        w.writerow([sand, k, f"{ws:.2f}", f"{wfw:.2f}", f"{wfs:.2f}", "20.0"])
     path.write_text(buf.getvalue())
 
 
@@ -218,19 +217,20 @@ def write_pile_photos(folder, rng, sand, photos_per_grading=2):
 
 # ----------------------------------------------------------------------------- study file
 def study_toml(sands, ranges_of, with_piles=True, name="Five sands of the thesis "
-               "(constructed data)") -> str:
+               "(constructed data)", templates=3) -> str:
     lines = ["# A small complete study, constructed from the thesis's published values",
              "# (samples/study/make_study.py rebuilds it). Paths are relative to this file.",
              "[study]", f'name = "{name}"', "seed = 1", 'preset = "quick"',
              'reference = "reference"', "", "[measurements]", 'file = "repose_lab.csv"',
              "repeatability_deg = 0.5", "", "[model]", 'calibrate = "friction"',
-             'per = "sand"', "bounds = [0.3, 1.0]", "balls_per_clump = 4", "templates = 3", ""]
+             'per = "sand"', "bounds = [0.3, 1.0]", "balls_per_clump = 4",
+             f"templates = {templates}", ""]
     for sand in sands:
         photos = ", ".join(f'"{r}" = "grains/{sand}/{r}"' for r in ranges_of[sand])
         scales = ", ".join(f'"{r}" = {PX_PER_MM[r]}' for r in ranges_of[sand])
-        lines += ["[[sand]]", f'name = "{sand}"', 'sieve_sheet = "sheets/sieve.csv"',
+        lines += ["[[sand]]", f'name = "{sand}"', f'sieve_sheet = "sheets/{sand}_sieve.csv"',
                   f'sieve_samples = {{ uniform = "{sand} uniform", well = "{sand} well" }}',
-                  'gs_sheet = "sheets/pycnometer.csv"', f'gs_sample = "{sand}"',
+                  f'gs_sheet = "sheets/{sand}_pycnometer.csv"', f'gs_sample = "{sand}"',
                   f"grain_photos = {{ {photos} }}", f"px_per_mm = {{ {scales} }}"]
         if with_piles:
             lines += [f'pile_photos = "piles/{sand}"', f"pile_px_per_mm = {PILE_PX_PER_MM}"]
@@ -239,7 +239,7 @@ def study_toml(sands, ranges_of, with_piles=True, name="Five sands of the thesis
 
 
 def build(out: Path, sands=SANDS, grains_main=30, grains_other=12, piles=True,
-          reference=None) -> Path:
+          reference=None, piles_per_grading=2, templates=3) -> Path:
     """Write the study into ``out`` (emptied first) and return the study file's path.
 
     ``sands``, ``grains_main`` and ``grains_other`` let tests build a trimmed study.
@@ -249,8 +249,13 @@ def build(out: Path, sands=SANDS, grains_main=30, grains_other=12, piles=True,
         for sub in ("sheets", "grains", "piles", "reference"):
             shutil.rmtree(out / sub, ignore_errors=True)
     (out / "sheets").mkdir(parents=True, exist_ok=True)
-    write_sieve_sheet(out / "sheets" / "sieve.csv", np.random.default_rng(SEED + 1))
-    write_pycnometer_sheet(out / "sheets" / "pycnometer.csv", np.random.default_rng(SEED + 2))
+    for k, sand in enumerate(SANDS):
+        if sand in sands:
+            # one sheet per sand and test, as a lab files them: a bad sheet fails its sand only
+            write_sieve_sheet(out / "sheets" / f"{sand}_sieve.csv",
+                              np.random.default_rng(SEED + 10 + k), sand)
+            write_pycnometer_sheet(out / "sheets" / f"{sand}_pycnometer.csv",
+                                   np.random.default_rng(SEED + 20 + k), sand)
     ranges_of = {}
     for sand in sands:
         ranges_of[sand] = [r for (s, r) in SHAPE if s == sand]
@@ -261,7 +266,7 @@ def build(out: Path, sands=SANDS, grains_main=30, grains_other=12, piles=True,
         ranges_of[sand] = [r for r in ranges_of[sand]
                            if (grains_main if r == "No.16-No.40" else grains_other)]
         if piles:
-            write_pile_photos(out / "piles" / sand, rng, sand)
+            write_pile_photos(out / "piles" / sand, rng, sand, piles_per_grading)
     with open(out / "repose_lab.csv", "w", newline="") as fh:
         w = csv.writer(fh, lineterminator="\n")
         w.writerow(["sand", "grading", "sieve_range", "repose_deg"])
@@ -275,7 +280,8 @@ def build(out: Path, sands=SANDS, grains_main=30, grains_other=12, piles=True,
     for f in REFERENCE_FILES:
         if ref_src is not None and (ref_src / f).is_file():
             shutil.copyfile(ref_src / f, out / "reference" / f)
-    (out / "study.toml").write_text(study_toml(sands, ranges_of, with_piles=piles))
+    (out / "study.toml").write_text(study_toml(sands, ranges_of, with_piles=piles,
+                                               templates=templates))
     return out / "study.toml"
 
 

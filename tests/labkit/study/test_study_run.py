@@ -1,0 +1,127 @@
+"""The whole chain on a trimmed study generated here (one sand, few grains, quick DEM), the
+CLI, resume from the cache, failure isolation, and the report in a headless browser.
+
+Expected values come from how the data were constructed (samples/study/make_study.py): the
+pycnometer trials average to thesis Table 3.4, the grain photos hold grains of known R and S
+(truth CSVs), the pile photos have known flank angles (truth.csv).
+"""
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from labkit.cli import main
+from labkit.study import load_study, run_study
+from labkit.study.steps import default_steps
+
+from .browser import find_chromium, load_page
+
+ROOT = Path(__file__).resolve().parents[3]
+SAMPLE = ROOT / "samples" / "study"
+
+
+def _make_study():
+    spec = importlib.util.spec_from_file_location("make_study", SAMPLE / "make_study.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def make_study():
+    return _make_study()
+
+
+def _trimmed(make_study, root, sands, grains=12, piles=True):
+    # one pile photo per grading and one clump template keep the CI time down
+    make_study.build(root, sands=sands, grains_main=grains, grains_other=0, piles=piles,
+                     reference=SAMPLE / "reference", piles_per_grading=1, templates=1)
+    return load_study(root)
+
+
+def _tasks(out):
+    doc = json.loads((out / "study_run.json").read_text())
+    return {(t["step"], t["target"]): t for t in doc["tasks"]}
+
+
+def test_lab_steps_on_two_sands_with_one_broken_sheet(make_study, tmp_path):
+    """No DEM: sieve, G_s, shape, repose photos and clumps; Meric's pycnometer rows are
+    broken, so its G_s fails and is reported while everything else completes."""
+    study = _trimmed(make_study, tmp_path / "study", ("Sile", "Meric"), grains=6)
+    pyc = tmp_path / "study/sheets/Meric_pycnometer.csv"
+    text = pyc.read_text().replace("Meric,1,", "Meric,1,-", 1)  # negative dry soil mass
+    pyc.write_text(text)
+    out = tmp_path / "out"
+    res = run_study(study, out, steps=default_steps()[:5], log=None)
+    t = _tasks(out)
+    assert t[("gs", "Meric")]["status"] == "failed"
+    assert "dry_soil_g" in t[("gs", "Meric")]["error"]
+    assert not res.complete
+    for step in ("sieve", "shape", "repose", "clumps"):
+        assert t[(step, "Meric")]["status"] == "done", (step, t[(step, "Meric")])
+    # Sile: G_s of the constructed trials reproduces thesis Table 3.4 (2.63) to 2 decimals
+    assert round(t[("gs", "Sile")]["data"]["gs_20c"], 2) == 2.63
+    # the uniform sample: all between No.16 and No.40 -> Cu ~ 1.7 < 6: SP (ASTM D2487)
+    uni = next(s for s in t[("sieve", "Sile")]["data"]["samples"] if s["grading"] == "uniform")
+    assert uni["uscs_symbol"] == "SP" and uni["cu"] < 6
+    # shape: the mean of the measured R and S against the truth of the drawn grains
+    truth = pd.read_csv(tmp_path / "study/grains/Sile/truth_No.16-No.40.csv")
+    rng = t[("shape", "Sile")]["data"]["ranges"][0]
+    assert rng["n"] == len(truth) == 6
+    assert abs(rng["roundness_mean"] - truth["roundness"].mean()) < 0.06
+    assert abs(rng["sphericity_mean"] - truth["sphericity"].mean()) < 0.02
+    assert rng["warnings"] == ["6 grains < 30 (thesis sec. 4.3)"]
+    # repose photos: per grading, the mean of the photos' truth (left + right) / 2
+    ptruth = pd.read_csv(tmp_path / "study/piles/Sile/truth.csv")
+    for g in t[("repose", "Sile")]["data"]["gradings"]:
+        q = ptruth[ptruth["grading"] == g["grading"]]
+        assert abs(g["mean_deg"] - ((q["left_deg"] + q["right_deg"]) / 2).mean()) < 0.8
+    assert t[("clumps", "Sile")]["data"]["balls"] == 4
+    page = res.report.read_text()
+    assert "gs / Meric</b> (failed)" in page and "dry_soil_g" in page
+    # fixing the sheet: the rerun computes Meric's G_s only, everything else is reused
+    pyc.write_text(text.replace("Meric,1,-", "Meric,1,", 1))
+    lines = []
+    res = run_study(study, out, steps=default_steps()[:5], log=lines.append)
+    assert res.complete
+    computed = [ln for ln in lines if "reused" not in ln]
+    assert len(computed) == 1 and computed[0].startswith("[4/10] gs Meric: done in")
+    assert round(_tasks(out)[("gs", "Meric")]["data"]["gs_20c"], 2) == 2.58
+
+
+@pytest.mark.skipif(importlib.util.find_spec("labkit.simulate") is None,
+                    reason="labkit.simulate (the DEM repose test) is not installed")
+def test_whole_chain_cli_resume_and_browser(make_study, tmp_path):
+    """One sand, both gradings, the quick preset: every step completes, the CLI rerun
+    reuses everything, and the page loads in chromium with every figure drawn."""
+    study_dir = tmp_path / "study"
+    _trimmed(make_study, study_dir, ("Crushed",), grains=12)
+    out = tmp_path / "out"
+    code = main(["study", str(study_dir), "--preset", "quick", "--out", str(out)])
+    t = _tasks(out)
+    bad = {k: v["error"] for k, v in t.items() if v["status"] not in ("done", "cached")}
+    assert code == 0, bad
+    cal = t[("calibrate", "Crushed")]["data"]
+    lab = {"uniform": 36.5, "well": 36.5}  # thesis Table 5.1, Crushed
+    for g in cal["gradings"]:
+        assert g["lab_deg"] == lab[g["grading"]]
+        assert len(g["curve"]) == 3
+    val = t[("validate", "study")]["data"]
+    assert {(r["sand"], r["grading"]) for r in val["rows"]} == {("Crushed", "uniform"),
+                                                               ("Crushed", "well")}
+    assert val["rmse_deg"] >= 0
+    assert t[("diagnose", "study")]["data"]["verdict"]
+    # resume: a second run through the CLI computes nothing
+    code = main(["study", str(study_dir), "--out", str(out), "--json"])
+    assert code == 0
+    assert {v["status"] for v in _tasks(out).values()} == {"cached"}
+    report = out / "report.html"
+    if find_chromium() is None:
+        pytest.skip("chromium is not installed (Debian: apt-get install chromium)")
+    seen = load_page(report, out / "report_screenshot.png")
+    assert seen["console_errors"] == [] and seen["exceptions"] == []
+    assert len(seen["images"]) >= 6
+    assert all(i["complete"] and i["natural_width"] > 0 for i in seen["images"])
