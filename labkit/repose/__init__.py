@@ -10,9 +10,10 @@ plot_model_pile(x, y, r, result, path)
 
 from labkit.repose.figures import plot_model_pile
 from labkit.repose.fit import LineFit, robust_line_fit
-from labkit.repose.model import disk_envelope, measure_model_pile, pile_particles
+from labkit.repose.model import disk_envelope, measure_model_pile, pile_particles, read_lammps_dump
 from labkit.repose.profile import DEFAULT_BAND, measure_profile
 from labkit.repose.result import ReposeResult
 
 __all__ = ["DEFAULT_BAND", "LineFit", "ReposeResult", "disk_envelope", "measure_model_pile",
-           "measure_profile", "pile_particles", "plot_model_pile", "robust_line_fit"]
+           "measure_profile", "pile_particles", "plot_model_pile", "read_lammps_dump",
+           "robust_line_fit"]

@@ -41,6 +41,8 @@ def draw_measurement(ax, res: ReposeResult, to_plot=None, scale: float = 1.0) ->
     ax.plot(bx, by, "-", color="tab:green", lw=1.0, label="base")
     for fit, name, deg, se in ((res.left_fit, "left", res.left_deg, res.left_se_deg),
                                (res.right_fit, "right", res.right_deg, res.right_se_deg)):
+        if fit.slope == 0:
+            continue
         lx, ly = _line_points(fit, res.base_y, res.apex_y)
         X, Y = to_plot(lx, ly)
         ax.plot(X, Y, "--", color="red", lw=0.8)
@@ -71,14 +73,23 @@ def plot_model_pile(x, y, r, result: ReposeResult, path, *, dpi: int = 150):
     Returns
     -------
     Path
-        The file written. The plot is in mm; particles left out of the pile are grey.
+        The file written. The plot is in mm and spans the pile and a quarter of its base
+        width each side; particles left out of the pile are grey.
     """
     from labkit.repose.model import pile_particles
 
     x, y, r = (np.asarray(v, dtype=float) for v in (x, y, r))
     mm = 1e3
     mask = pile_particles(x, y, r, contact_tol=result.inputs.get("contact_tol"))
-    fig, ax = plt.subplots(figsize=(9, 4))
+    # the pile and a quarter of its width each side: far strays would shrink the pile
+    margin = 0.25 * result.base_width
+    x0 = max((x - r).min(), result.toe_left_x - margin)
+    x1 = min((x + r).max(), result.toe_right_x + margin)
+    y0 = result.base_y - 0.05 * result.height
+    y1 = result.apex_y + 0.15 * result.height
+    width_in = 10.0
+    fig, ax = plt.subplots(figsize=(width_in, min(6.0, max(2.5, width_in * (y1 - y0)
+                                                            / (x1 - x0) + 1.0))))
     for sel, colour in ((mask, "#c8a165"), (~mask, "#9a9a9a")):
         if sel.any():
             d = 2 * r[sel] * mm
@@ -87,9 +98,12 @@ def plot_model_pile(x, y, r, result: ReposeResult, path, *, dpi: int = 150):
                     [x[sel] * mm, y[sel] * mm]), offset_transform=ax.transData,
                 facecolors=colour, edgecolors="#6b5330", linewidths=0.2))
     draw_measurement(ax, result, scale=mm)
-    ax.set_xlim((x - r).min() * mm, (x + r).max() * mm)
-    ax.set_ylim(result.base_y * mm - 0.05 * result.height * mm,
-                max((y + r).max(), result.apex_y + 0.1 * result.height) * mm)
+    ax.set_xlim(x0 * mm, x1 * mm)
+    ax.set_ylim(y0 * mm, y1 * mm)
+    n_out = int((~mask).sum())
+    if n_out:
+        ax.text(0.01, 0.97, f"{n_out} particle(s) not touching the pile (grey) left out",
+                transform=ax.transAxes, fontsize=7, va="top", color="0.35")
     ax.set_aspect("equal")
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")

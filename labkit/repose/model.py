@@ -12,7 +12,8 @@ from labkit.errors import InputError
 from labkit.repose.profile import DEFAULT_BAND, DIFF_LIMIT_DEG, measure_profile
 from labkit.repose.result import ReposeResult
 
-__all__ = ["measure_model_pile", "pile_particles", "disk_envelope", "CONTACT_TOL_FRACTION",
+__all__ = ["measure_model_pile", "pile_particles", "disk_envelope", "read_lammps_dump",
+           "CONTACT_TOL_FRACTION",
            "GRID_FRACTION"]
 
 #: Two disks belong to the same pile when their gap is at most this fraction of the median
@@ -184,3 +185,52 @@ def measure_model_pile(x, y, r, *, band=DEFAULT_BAND, base_y=None, dx: float | N
                 "n_left_out": n_out, "grid_dx": step,
                 "contact_tol": (CONTACT_TOL_FRACTION * float(np.median(r))
                                 if contact_tol is None else float(contact_tol))})
+
+
+def read_lammps_dump(path):
+    """Particle centres and radii (metres) from the last snapshot of a LAMMPS text dump.
+
+    The ``ITEM: ATOMS`` header must name ``x``, ``y`` and ``radius`` (or ``diameter``)
+    columns, as the dumps of ``shared/peers/repose_lammps.in`` do (``id x y radius``).
+
+    Returns
+    -------
+    x, y, r : ndarray
+    """
+    from pathlib import Path
+
+    path = Path(path)
+    try:
+        lines = path.read_text().splitlines()
+    except OSError as exc:
+        raise InputError(f"cannot read the dump: {exc.strerror}", file=path) from None
+    starts = [i for i, ln in enumerate(lines) if ln.startswith("ITEM: ATOMS")]
+    if not starts:
+        raise InputError("no 'ITEM: ATOMS' section (not a LAMMPS text dump)", file=path)
+    head = lines[starts[-1]].split()[2:]
+    try:
+        ix, iy = head.index("x"), head.index("y")
+    except ValueError:
+        raise InputError(f"the ATOMS header must name x and y, got {head}", file=path,
+                         field="ITEM: ATOMS") from None
+    if "radius" in head:
+        ir, fac = head.index("radius"), 1.0
+    elif "diameter" in head:
+        ir, fac = head.index("diameter"), 0.5
+    else:
+        raise InputError(f"the ATOMS header must name radius or diameter, got {head}",
+                         file=path, field="ITEM: ATOMS")
+    rows = []
+    for k, ln in enumerate(lines[starts[-1] + 1:], start=1):
+        if ln.startswith("ITEM:"):
+            break
+        parts = ln.split()
+        if not parts:
+            continue
+        try:
+            rows.append((float(parts[ix]), float(parts[iy]), float(parts[ir]) * fac))
+        except (ValueError, IndexError):
+            raise InputError(f"expected {len(head)} numbers, got {ln!r}", file=path,
+                             row=k) from None
+    a = np.array(rows, dtype=float).reshape(-1, 3)
+    return a[:, 0], a[:, 1], a[:, 2]
