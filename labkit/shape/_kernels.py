@@ -143,3 +143,63 @@ def mec_kernel(x, y):
                 if np.sqrt((x[k] - cx) ** 2 + (y[k] - cy) ** 2) > r * (1 + eps) + eps:
                     cx, cy, r = _c3(x[i], y[i], x[j], y[j], x[k], y[k])
     return cx, cy, r
+
+
+@njit(cache=True)
+def _dist_to_segments(px, py, ax, ay, bx, by):
+    best = 1e300
+    for k in range(ax.shape[0]):
+        ex = bx[k] - ax[k]
+        ey = by[k] - ay[k]
+        L2 = ex * ex + ey * ey
+        t = 0.0
+        if L2 > 0:
+            t = ((px - ax[k]) * ex + (py - ay[k]) * ey) / L2
+            if t < 0.0:
+                t = 0.0
+            elif t > 1.0:
+                t = 1.0
+        dx = px - ax[k] - t * ex
+        dy = py - ay[k] - t * ey
+        d = dx * dx + dy * dy
+        if d < best:
+            best = d
+    return np.sqrt(best)
+
+
+@njit(cache=True)
+def inscribed_kernel(x, y, sx, sy, step, tol):
+    """Pattern search for the point farthest from the closed polygon (x, y) starting at
+    (sx, sy): 8 neighbours at distance h, h halves when none improves. Returns (cx, cy, d)."""
+    n = x.shape[0]
+    ax = x
+    ay = y
+    bx = np.empty(n)
+    by = np.empty(n)
+    for i in range(n):
+        bx[i] = x[(i + 1) % n]
+        by[i] = y[(i + 1) % n]
+    px = sx
+    py = sy
+    best = _dist_to_segments(px, py, ax, ay, bx, by)
+    h = step
+    while h > tol:
+        moved = False
+        bi = 0.0
+        bj = 0.0
+        for i in (-1.0, 0.0, 1.0):
+            for j in (-1.0, 0.0, 1.0):
+                if i == 0.0 and j == 0.0:
+                    continue
+                d = _dist_to_segments(px + h * i, py + h * j, ax, ay, bx, by)
+                if d > best + 1e-15:
+                    best = d
+                    bi = i
+                    bj = j
+                    moved = True
+        if moved:
+            px += h * bi
+            py += h * bj
+        else:
+            h *= 0.5
+    return px, py, best

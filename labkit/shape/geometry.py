@@ -202,8 +202,6 @@ def largest_inscribed_circle(xy: np.ndarray, seed_xy=None, tol: float | None = N
     1.0
     """
     xy = np.asarray(xy, float)
-    a = xy
-    b = np.roll(xy, -1, axis=0)
     span = float(np.ptp(xy, axis=0).max())
     if tol is None:
         tol = 1e-6 * span
@@ -212,11 +210,14 @@ def largest_inscribed_circle(xy: np.ndarray, seed_xy=None, tol: float | None = N
     else:
         seeds = np.atleast_2d(np.asarray(seed_xy, float))
         cell = max(span / 200.0, 0.5)
+    from labkit.shape._kernels import inscribed_kernel
+
+    x, y = np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1])
     best = None
     for s in seeds:
-        c = _refine_inscribed(s, a, b, cell, tol)
-        if best is None or c.r > best.r:
-            best = c
+        cx, cy, r = inscribed_kernel(x, y, float(s[0]), float(s[1]), float(cell), float(tol))
+        if best is None or r > best.r:
+            best = Circle(float(cx), float(cy), float(r))
     return best
 
 
@@ -243,39 +244,6 @@ def _raster_seeds(xy: np.ndarray, n_cells: int = 160, k: int = 3):
             break
     seeds = np.array(seeds)
     return (seeds - 2) * cell + lo, cell
-
-
-def _refine_inscribed(seed, a_all, b_all, step, tol) -> Circle:
-    p = np.asarray(seed, float)
-    offs = np.array([[dx, dy] for dx in (-1, 0, 1) for dy in (-1, 0, 1)], float)
-    h = step
-    while True:
-        best_d = point_segment_distance(p[None], a_all, b_all)[0]
-        # only edges that can be nearest while the centre moves a few steps matter
-        near = _segments_within(p, a_all, b_all, best_d + 8 * step + 1e-9)
-        a, b = a_all[near], b_all[near]
-        anchor = p.copy()
-        while h > tol:
-            cand = p[None] + h * offs
-            d = point_segment_distance(cand, a, b)
-            i = int(np.argmax(d))
-            if d[i] > best_d + 1e-15:
-                p, best_d = cand[i], d[i]
-                if np.hypot(*(p - anchor)) > 6 * step:
-                    break  # wandered far: re-select the edges near the new centre
-            else:
-                h *= 0.5
-        else:
-            return Circle(float(p[0]), float(p[1]), float(best_d))
-
-
-def _segments_within(p, a, b, reach):
-    ab = b - a
-    L2 = np.maximum((ab * ab).sum(axis=1), 1e-300)
-    ap = p[None] - a
-    t = np.clip((ap * ab).sum(axis=1) / L2, 0.0, 1.0)
-    dd = np.hypot(*(ap - t[:, None] * ab).T)
-    return dd <= reach
 
 
 def chebyshev_inradius(vertices: np.ndarray) -> Circle:

@@ -108,53 +108,64 @@ def detect_polarity(gray: np.ndarray) -> str:
     >>> detect_polarity(img)
     'dark_on_light'
     """
-    t = _otsu(gray[::2, ::2].ravel())
+    t = _otsu(gray[::4, ::4].ravel() if min(gray.shape) >= 200 else gray.ravel())
     b = np.concatenate([gray[:3].ravel(), gray[-3:].ravel(), gray[:, :3].ravel(),
                         gray[:, -3:].ravel()])
     return "dark_on_light" if np.mean(b > t) >= 0.5 else "light_on_dark"
 
 
-def _fit_background(gray, bg_mask, step=16):
+def _fit_background(gray, bg_small, q):
+    """Quadratic surface through the background: ``bg_small`` is the background mask of
+    ``gray[::q, ::q]``; the fit uses every 4th of those samples."""
+    import cv2
+
     H, W = gray.shape
-    yy, xx = np.mgrid[0:H:step, 0:W:step]
-    sel = bg_mask[::step, ::step]
-    v = gray[::step, ::step][sel]
+    small = gray[::q, ::q]
+    sel = np.zeros_like(bg_small)
+    sel[::4, ::4] = bg_small[::4, ::4]
+    v = small[sel].astype(np.float64)
     if v.size < 20:
-        return np.full_like(gray, float(np.median(gray[bg_mask])) if bg_mask.any() else 1.0)
-    u, w = xx[sel] / W - 0.5, yy[sel] / H - 0.5
+        level = float(np.median(small[bg_small])) if bg_small.any() else 1.0
+        return np.full_like(gray, level)
+    yy, xx = np.nonzero(sel)
+    u, w = (xx * q) / W - 0.5, (yy * q) / H - 0.5
     A = np.column_stack([np.ones_like(u), u, w, u * u, u * w, w * w])
-    coef, *_ = np.linalg.lstsq(A, v, rcond=None)
+    coef = np.linalg.solve(A.T @ A + 1e-12 * np.eye(6), A.T @ v)
     # one robust pass: drop background samples far from the surface (shadows, dust)
     r = v - A @ coef
     keep = np.abs(r) < 3 * 1.4826 * np.median(np.abs(r)) + 1e-6
     if keep.sum() > 20:
-        coef, *_ = np.linalg.lstsq(A[keep], v[keep], rcond=None)
+        Ak = A[keep]
+        coef = np.linalg.solve(Ak.T @ Ak + 1e-12 * np.eye(6), Ak.T @ v[keep])
     # the surface is smooth: evaluate it on a coarse grid and interpolate
-    import cv2
-
-    gh, gw = max(H // step, 2), max(W // step, 2)
-    U, V = np.meshgrid((np.arange(gw, dtype=np.float32) + 0.5) / gw - 0.5,
-                       (np.arange(gh, dtype=np.float32) + 0.5) / gh - 0.5)
+    gh, gw = max(H // 16, 2), max(W // 16, 2)
+    U, V = np.meshgrid((np.arange(gw) + 0.5) / gw - 0.5, (np.arange(gh) + 0.5) / gh - 0.5)
     coarse = (coef[0] + coef[1] * U + coef[2] * V + coef[3] * U * U + coef[4] * U * V
               + coef[5] * V * V).astype(np.float32)
     return cv2.resize(coarse, (W, H), interpolation=cv2.INTER_LINEAR)
 
 
 def grain_field(gray: np.ndarray) -> tuple[np.ndarray, str]:
-    """Illumination-corrected grain field (0 background, about 1 in grains) and polarity."""
+    """Illumination-corrected grain field (0 background, about 1 in grains) and polarity.
+
+    The class statistics are taken on a 1-in-4 subsample (the image is large and smooth at
+    that scale); the correction itself is applied at full resolution.
+    """
+    q = 4 if min(gray.shape) >= 200 else 1
+    small = gray[::q, ::q]
     polarity = detect_polarity(gray)
-    t = _otsu(gray[::4, ::4].ravel())
-    fg0 = gray < t if polarity == "dark_on_light" else gray > t
-    bg_mask = ~_dilate(fg0, 4)
-    model = _fit_background(gray, bg_mask)
+    t = _otsu(small.ravel())
+    fg0 = small < t if polarity == "dark_on_light" else small > t
+    bg_small = ~_dilate(fg0, max(1, 4 // q))
+    model = _fit_background(gray, bg_small, q)
     lo = max(float(np.median(model[::16, ::16])) * 0.05, 1e-4)
     corr = gray / np.maximum(model, lo)
-    t1 = _otsu(corr[::4, ::4].ravel())
-    fg1 = corr < t1 if polarity == "dark_on_light" else corr > t1
-    inner = _erode(fg1, 3)[::2, ::2]
-    c2 = corr[::2, ::2]
-    fg_level = float(np.median(c2[inner])) if inner.any() else \
-        (float(np.median(corr[fg1])) if fg1.any() else 0.0)
+    cs = corr[::q, ::q]
+    t1 = _otsu(cs.ravel())
+    fg1 = cs < t1 if polarity == "dark_on_light" else cs > t1
+    inner = _erode(fg1, 1)
+    fg_level = float(np.median(cs[inner])) if inner.any() else \
+        (float(np.median(cs[fg1])) if fg1.any() else 0.0)
     if abs(fg_level - 1.0) < 1e-3:
         return np.zeros_like(gray), polarity
     return ((corr - 1.0) / (fg_level - 1.0)).astype(np.float32), polarity
@@ -223,16 +234,19 @@ def segment_image(image: np.ndarray, *, min_grain_px: int = MIN_GRAIN_PX,
     import cv2
 
     fs = cv2.GaussianBlur(f, (0, 0), DENOISE_PX, borderType=cv2.BORDER_REPLICATE)
-    raw = fs > 0.5
-    lab, n = ndimage.label(raw, structure=np.ones((3, 3)))
+    raw = (fs > 0.5).astype(np.uint8)
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(raw, connectivity=8, ltype=cv2.CV_32S)
     H, W = raw.shape
     grains, n_border, n_speck = [], 0, 0
     labels = np.zeros((H, W), np.int32)
     next_label = 1
     parts = []
-    for k, sl in enumerate(ndimage.find_objects(lab), start=1):
-        if sl is None:
+    for k in range(1, n):
+        x0, y0, w0, h0, a0 = (int(v) for v in stats[k])
+        if a0 < min_grain_px // 4:  # a speck even with holes filled: skip the work
+            n_speck += 1
             continue
+        sl = (slice(y0, y0 + h0), slice(x0, x0 + w0))
         own = ndimage.binary_fill_holes(lab[sl] == k)
         area = int(own.sum())
         if area < min_grain_px:
@@ -268,7 +282,7 @@ def segment_image(image: np.ndarray, *, min_grain_px: int = MIN_GRAIN_PX,
         bg = float(np.median(fcrop[ring])) if ring.sum() > 10 else 0.0
         level = 0.5 * (fg + bg)
         cut = _dilate(other, 2) if was_split else np.zeros_like(own)
-        edt = ndimage.distance_transform_edt(own)
+        edt = cv2.distanceTransform(own.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
         rr, cc = np.unravel_index(int(np.argmax(edt)), edt.shape)
         grains.append(GrainRegion(fld, level, (r0, c0), cut, (float(c0 + cc), -float(r0 + rr)),
                                   was_split, area))

@@ -374,7 +374,8 @@ class Photo:
 
 def render_photo(grains, positions, shape=(1000, 1400), *, angles=None, blur_px=1.2,
                  noise=0.02, light_gradient=0.25, dark_on_light=True, bit_depth=8,
-                 color=False, contrast=0.55, seed=0, supersample=4) -> Photo:
+                 color=False, contrast=0.55, shadow=0.0, shadow_offset=(5.0, 7.0),
+                 shadow_blur=6.0, seed=0, supersample=4) -> Photo:
     """Render grains (outlines in pixels, x right y up, about their centroid) into a photo.
 
     Parameters
@@ -396,6 +397,9 @@ def render_photo(grains, positions, shape=(1000, 1400), *, angles=None, blur_px=
         Dark grains on a light background (True) or light on dark.
     contrast : float
         Grain-to-background difference as a fraction of full scale.
+    shadow : float
+        Depth of a soft shadow cast beside each grain (offset ``shadow_offset`` px, blurred
+        by ``shadow_blur`` px), as a fraction of ``contrast``; it always darkens.
     """
     import cv2
     from scipy import ndimage
@@ -436,7 +440,12 @@ def render_photo(grains, positions, shape=(1000, 1400), *, angles=None, blur_px=
     light = 1.0 + light_gradient * (np.cos(theta) * u + np.sin(theta) * v) \
         - 0.5 * light_gradient * (u * u + v * v)
     bg, fg = (0.8, 0.8 - contrast) if dark_on_light else (0.15, 0.15 + contrast)
-    img = (bg + (fg - bg) * cover) * light
+    img = bg + (fg - bg) * cover
+    if shadow > 0:
+        sh = ndimage.shift(cover, (shadow_offset[1], shadow_offset[0]), order=1)
+        sh = ndimage.gaussian_filter(sh, shadow_blur)
+        img = img - shadow * contrast * sh * (1.0 - cover) * (bg / 0.8)
+    img = img * light
     img = img + rng.normal(0.0, noise, img.shape).astype(np.float32)
     full = 255 if bit_depth == 8 else 65535
     img = np.clip(img, 0, 1) * full
@@ -446,6 +455,7 @@ def render_photo(grains, positions, shape=(1000, 1400), *, angles=None, blur_px=
         img = np.clip(img[..., None] * tint, 0, full).astype(img.dtype)
     params = {"shape": list(shape), "blur_px": blur_px, "noise": noise,
               "light_gradient": light_gradient, "dark_on_light": dark_on_light,
+              "shadow": shadow,
               "bit_depth": bit_depth, "color": color, "contrast": contrast, "seed": seed}
     return Photo(img, truth, params)
 

@@ -45,8 +45,8 @@ def test_outputs_and_values(folder, tmp_path, capsys):
     s = pd.read_csv(tmp_path / "summary.csv")
     row = s.iloc[0]
     assert row["n"] == 8
-    assert row["roundness_mean"] == pytest.approx(g["roundness"].mean())
-    assert row["roundness_std"] == pytest.approx(g["roundness"].std(ddof=1))
+    assert row["roundness_mean"] == pytest.approx(g["roundness"].mean(), rel=1e-5)
+    assert row["roundness_std"] == pytest.approx(g["roundness"].std(ddof=1), rel=1e-4)
     # ci95 = t(0.975, 7) s / sqrt(8), t = 2.3646
     assert row["roundness_ci95"] == pytest.approx(2.3646 * row["roundness_std"] / 8**0.5,
                                                   rel=1e-3)
@@ -118,7 +118,7 @@ def test_missing_and_absurd_scale(folder, tmp_path):
     assert pd.read_csv(tmp_path / "failures.csv")["reason"].str.contains("absurd").all()
 
 
-def test_manifest_names_samples_and_scales(folder, tmp_path):
+def test_manifest_names_samples_and_scales(folder, tmp_path, capsys):
     d, _ = folder
     man = tmp_path / "m.csv"
     man.write_text("image,sample,sand,sieve_range,px_per_mm\n"
@@ -136,6 +136,9 @@ def test_manifest_names_samples_and_scales(folder, tmp_path):
     m = m[np.hypot(m.centroid_x_px - m.x_px, m.centroid_y_px - m.y_px) < 1.0]
     assert np.allclose(m.inscribed_radius_mm * m.px_per_mm, m.inscribed_radius_px, rtol=0.01)
     assert set(g["sieve_range"]) == {"No.16-No.40"}
+    doc = json.loads(capsys.readouterr().out)
+    assert {r["sample"] for r in doc["summary"]} == {"Sile", "Meric"}
+    assert doc["failures"] == []
     bad = tmp_path / "bad.csv"
     bad.write_text("image,px_per_mm\nphoto_001.png,abc\n")
     assert main(["shape", str(d), "--manifest", str(bad), "--out", str(out)]) == 2

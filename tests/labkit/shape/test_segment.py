@@ -82,3 +82,15 @@ def test_holes_are_filled():
 
 def test_blank_image_has_no_grain():
     assert measure_image(np.full((100, 100), 128, np.uint8), 1.0).grains == []
+
+
+@pytest.mark.parametrize("dark", [True, False])
+def test_faint_shadows_do_not_move_the_outline(dark):
+    # a shadow 25 % as deep as the grain contrast, offset (5, 7) px, blurred 6 px
+    g = rounded_rectangle(1.4, 1.0, 0.3)
+    p = render_photo([g.scaled(72.0)], [(200, 200)], (420, 420), angles=[0.5], shadow=0.25,
+                     dark_on_light=dark)
+    m = measure_image(p.image, 1.0).grains
+    assert len(m) == 1
+    assert m[0].roundness == pytest.approx(0.3, abs=0.02)
+    assert m[0].sphericity == pytest.approx(g.sphericity, abs=0.003)
