@@ -462,6 +462,24 @@ def _validate_section(d, out) -> str:
         ax.legend(fontsize=8)
         ax.set_aspect("equal")
         figs = _fig_html(fig, "Parity: model against measurement")
+        covs = [c for c in ("roundness", "sphericity", "cu", "d50_mm")
+                if any(r.get(c) is not None for r in pts)]
+        if covs:
+            fig, axes = plt.subplots(1, len(covs), figsize=(3.2 * len(covs), 3), sharey=True,
+                                     squeeze=False)
+            for ax, c in zip(axes[0], covs, strict=True):
+                for g, m in (("uniform", "o"), ("well", "s")):
+                    q = [r for r in pts if r.get("grading") == g and r.get(c) is not None]
+                    ax.scatter([r[c] for r in q],
+                               [r["residual_deg"] if r.get("residual_deg") is not None
+                                else r["measured_deg"] - r["predicted_deg"] for r in q],
+                               marker=m, label=g)
+                ax.axhline(0, color="k", lw=0.8)
+                ax.set_xlabel(c)
+                ax.grid(True, alpha=0.3)
+            axes[0][0].set_ylabel("residual (deg)")
+            axes[0][0].legend(fontsize=7)
+            figs += _fig_html(fig, "Residual against the grains' measured properties")
     return ("<h2 id=\"validate\">Model against measurement</h2>"
             f"<p>RMSE {_num(d.get('rmse_deg'))} deg, MAE {_num(d.get('mae_deg'))} deg, "
             f"bias {_num(d.get('bias_deg'))} deg over {len(rows)} tests. "

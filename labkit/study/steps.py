@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from labkit.errors import InputError
+from labkit.errors import ComputationError, InputError
 from labkit.study.chain import STUDY, Step, hash_path
 
 __all__ = ["default_steps", "DEM_SETTINGS"]
@@ -398,31 +398,58 @@ def _calibrate_run(ctx, sand, upstream, workdir):
     for s in upstream["sieve"]["samples"]:
         grading = s["grading"]
         cfg = sample_config(ctx, sand, grading, upstream)
+        run_kw = {"scheduler": ctx.scheduler, "store": ctx.store,
+                  "log_dir": workdir / "runs"}
         configs = [cfg.with_params({model.calibrate: v}) for v in settings["values"]]
-        runs = simulate.run_many(configs, seeds, scheduler=ctx.scheduler, store=ctx.store,
-                                 progress=True, log_dir=workdir / "runs")
-        n = len(runs) // len(configs)
-        curve = []
-        for k, v in enumerate(settings["values"]):
-            st = simulate.summarise_seeds(runs[k * n:(k + 1) * n])
+        try:
+            per_point = [(None, r) for r in _chunks(
+                simulate.run_many(configs, seeds, progress=True, **run_kw), len(configs))]
+        except ComputationError:
+            # some pours failed: keep the others (they are in the store) and say which
+            per_point = []
+            for c in configs:
+                try:
+                    per_point.append((None, simulate.run_many([c], seeds, progress=False,
+                                                               **run_kw)))
+                except ComputationError as exc:
+                    per_point.append((str(exc), []))
+        curve, notes, all_runs = [], [], []
+        for v, (err, runs) in zip(settings["values"], per_point, strict=True):
+            if err is not None:
+                notes.append(f"{model.calibrate} = {v:g}: {err}")
+                continue
+            st = simulate.summarise_seeds(runs)
+            all_runs += runs
             curve.append({"value": v, "mean_deg": st["mean_deg"],
                           "spread_deg": st["spread_deg"], "seeds": st["seeds"]})
+        if not curve:
+            raise ComputationError(f"{sand} {grading}: every pour failed: " + notes[0])
         row = {"grading": grading, "curve": curve,
-               "particles": int(runs[0].particles_total) if runs else None,
-               "wall_s": float(sum(r.wall_s for r in runs))}
+               "particles": int(all_runs[0].particles_total),
+               "wall_s": float(sum(r.wall_s for r in all_runs))}
         if grading in lab:
             target = float(lab[grading]["repose_deg"])
             row["lab_deg"] = target
-            cal = simulate.calibrate_config(
-                cfg, target, param=model.calibrate, bracket=model.bounds, seeds=seeds,
-                measurement_sd_deg=float(lab[grading].get("repose_sd_deg")
-                                         or ctx.study.repeatability_deg),
-                scheduler=ctx.scheduler, store=ctx.store, log_dir=workdir / "runs")
-            row.update({"value": cal.value, "uncertainty": cal.sigma, "status": cal.status,
-                        "runs": cal.runs, "note": cal.statement})
+            try:
+                cal = simulate.calibrate_config(
+                    cfg, target, param=model.calibrate, bracket=model.bounds, seeds=seeds,
+                    measurement_sd_deg=float(lab[grading].get("repose_sd_deg")
+                                             or ctx.study.repeatability_deg), **run_kw)
+                row.update({"value": cal.value, "uncertainty": cal.sigma,
+                            "status": cal.status, "runs": cal.runs})
+                notes.insert(0, cal.statement)
+            except ComputationError as exc:
+                row.update({"value": None, "uncertainty": None, "status": "failed"})
+                notes.insert(0, f"calibration failed: {exc}")
+        row["note"] = "; ".join(notes)
         gradings.append(row)
     return {"parameter": model.calibrate, "gradings": gradings, "seeds": seeds,
             "preset": ctx.preset}
+
+
+def _chunks(items, n):
+    k = len(items) // n
+    return [items[i * k:(i + 1) * k] for i in range(n)]
 
 
 #: Candidate effects the diagnosis tries, by the study file's names: the configuration
@@ -473,8 +500,20 @@ def study_model(ctx, upstream, sands) -> dict:
     else:
         free = {"name": model.calibrate, "start": round((lo + hi) / 2, 6),
                 "step": round(0.1 * (hi - lo), 6), "lower": lo, "upper": hi}
+        # start where the per-grading calibration (Tables 8.2/8.3) put each sand: the
+        # Gauss-Newton steps then need few DEM runs
+        starts = {}
+        for sand in sands:
+            vals = [g["value"] for g in upstream["calibrate"][sand].get("gradings", [])
+                    if g.get("value") is not None and g["value"] == g["value"]]
+            if vals:
+                starts[sand] = round(min(max(sum(vals) / len(vals), lo), hi), 4)
         if model.per == "sand":
             free["per"] = "sand"
+            if starts:
+                free["start"] = {**{s: free["start"] for s in sands}, **starts}
+        elif starts:
+            free["start"] = round(sum(starts.values()) / len(starts), 4)
         n_balls = next((v.get("balls_per_clump") for v in lookup.values()), 1)
         cands = []
         for name in model.candidates:
@@ -529,6 +568,23 @@ def _validation(ctx, upstream, workdir, diagnose: bool):
     return res, predict, left_out
 
 
+def _covariates(upstream, sand, grading) -> dict:
+    """The grain properties a residual may follow: R and S (No.16-40, else the first range
+    measured), and Cu and D50 of the grading's sieve sample."""
+    out = {}
+    shape = upstream.get("shape", {}).get(sand)
+    if shape and shape.get("ranges"):
+        rng = next((r for r in shape["ranges"] if r["sieve_range"] == "No.16-No.40"),
+                   shape["ranges"][0])
+        out.update(roundness=rng.get("roundness_mean"), sphericity=rng.get("sphericity_mean"))
+    sieve = upstream.get("sieve", {}).get(sand)
+    if sieve:
+        smp = next((x for x in sieve["samples"] if x["grading"] == grading), None)
+        if smp:
+            out.update(cu=smp.get("cu"), d50_mm=smp.get("d50_mm"))
+    return out
+
+
 def _validate_run(ctx, target, upstream, workdir):
     res, predict, left_out = _validation(ctx, upstream, workdir, diagnose=False)
     pred = res.predictions()
@@ -536,7 +592,9 @@ def _validate_run(ctx, target, upstream, workdir):
     rows = [{"sand": r["sand"], "grading": r["grading"], "measured_deg": r["measured_deg"],
              "measured_sd_deg": r["measured_sd_deg"], "predicted_deg": r["predicted_deg"],
              "spread_deg": r["seed_spread_deg"], "residual_deg": r["residual_deg"],
-             "z": r["z"], "flag": bool(r["disagree"])} for r in pred.to_dict("records")]
+             "z": r["z"], "flag": bool(r["disagree"]),
+             **_covariates(upstream, r["sand"], r["grading"])}
+            for r in pred.to_dict("records")]
     notes = [f"sand(s) left out (no calibration): {', '.join(left_out)}"] if left_out else []
     return {"rows": rows, "rmse_deg": summ["rmse_deg"], "mae_deg": summ["mae_deg"],
             "bias_deg": summ["bias_deg"], "chi2": summ["chi2"], "dof": summ["dof"],
@@ -577,7 +635,7 @@ def default_steps() -> list[Step]:
         Step("calibrate", "DEM repose test and calibration", _calibrate_run, _dem_inputs,
              needs=("sieve", "gs"), uses=("clumps",)),
         Step("validate", "Model against measurement", _validate_run, _validate_inputs,
-             needs=("calibrate",), uses=("sieve", "gs", "shape", "clumps"), per_sand=False),
+             needs=("calibrate", "sieve", "gs"), uses=("shape", "clumps"), per_sand=False),
         Step("diagnose", "Diagnosis", _diagnose_run, _validate_inputs,
              needs=("validate", "calibrate"), uses=("sieve", "gs", "clumps"),
              per_sand=False),
