@@ -1,0 +1,368 @@
+"""The virtual angle-of-repose test: grains poured from a funnel onto a base plate.
+
+Built only on the public :mod:`dem` API (``docs/dem_api.md``). Procedure (thesis Sections 5.2
+and 7.4):
+
+1. Funnel walls as in the lab (``FunnelGeometry``: 9 mm tip, 100 mm top, 95 mm high with a
+   35 mm tip, tip 200 mm above the plate), extended upward by vertical hopper walls so that a
+   sample larger than the funnel fits; a horizontal gate closes the tip (the finger of
+   Section 5.2).
+2. Fill: the grains are placed on a jittered lattice inside the funnel and hopper, with random
+   orientations, and fall onto the gate until the fill is quiet.
+3. Pour: the gate is removed. If the stream stops while grains remain in the funnel (an arch
+   over the tip, frequent in 2D where the tip is only a few grains wide), the funnel is tapped:
+   its walls are shaken sideways by about one grain radius and come back. Taps are counted.
+4. Settle: once the funnel is empty the run stops when the kinetic energy falls below
+   ``settle_ke_fraction`` times the potential energy released since the gate opened, or at
+   ``max_time``.
+
+Grains that roll off the plate fall into V-shaped catch troughs beyond its ends (so they come to
+rest and do not keep the kinetic energy up); they are reported as lost.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["FunnelGeometry", "GrainSet", "PourResult", "ContactSpec", "funnel_pour",
+           "template_bounding_radius"]
+
+
+@dataclass(frozen=True)
+class FunnelGeometry:
+    """Funnel and base plate, metres (defaults: ``test_setup.csv``, Section 5.2).
+
+    ``drop_height`` is the tip's height above the plate; ``plate_half_width`` the plate's
+    half length (the lab plate's size is not given; 0.2 m holds a 2,000-grain pile).
+    """
+
+    tip_diameter: float = 9.0e-3
+    top_diameter: float = 100.0e-3
+    height: float = 95.0e-3
+    tip_length: float = 35.0e-3
+    drop_height: float = 200.0e-3
+    plate_half_width: float = 0.2
+    tray_depth: float = 0.03
+
+    def half_width_at(self, y: float) -> float:
+        """Inner half width of the funnel at height ``y`` above the plate (hopper above)."""
+        y0 = self.drop_height
+        y1 = y0 + self.tip_length
+        y2 = y0 + self.height
+        if y <= y1:
+            return 0.5 * self.tip_diameter
+        if y >= y2:
+            return 0.5 * self.top_diameter
+        f = (y - y1) / (y2 - y1)
+        return 0.5 * (self.tip_diameter + f * (self.top_diameter - self.tip_diameter))
+
+
+@dataclass(frozen=True)
+class ContactSpec:
+    """Contact law, stiffness, damping and time step (SI)."""
+
+    law: str = "hertz"
+    youngs_modulus: float = 1.0e7
+    poisson: float = 0.3
+    restitution: float = 0.5
+    dt: float | None = 3.5e-6
+    tangential_damping: float = 0.0
+
+
+@dataclass(frozen=True)
+class GrainSet:
+    """The grains of a sample.
+
+    Attributes
+    ----------
+    radius : ndarray (n,)
+        Equivalent radius of each grain, m: a clump has the area of the ball of this radius.
+    template : ndarray of int (n,)
+        Index into ``templates`` per grain, or -1 for a plain ball.
+    templates : tuple of ndarray (m, 3)
+        Clump templates ``[x, y, r]`` in the grain's frame, centroid at the origin, unit area
+        (``docs/dem_api.md``, clump library format).
+    density : float
+        Grain density, kg/m^3.
+    """
+
+    radius: np.ndarray
+    template: np.ndarray
+    templates: tuple = ()
+    density: float = 2650.0
+
+
+@dataclass(frozen=True)
+class PourResult:
+    """Final state and statistics of one pour (SI).
+
+    ``x, y, r, clump`` list every disk (clump members included) at the end; ``on_plate`` marks
+    the disks resting above the plate (not on the catch tray). ``settled`` is False when the run
+    hit ``max_time`` first; ``jammed`` when grains were left in the funnel.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    r: np.ndarray
+    clump: np.ndarray
+    on_plate: np.ndarray
+    n_grains: int
+    n_disks: int
+    steps: int
+    dt: float
+    simulated_s: float
+    fill_s: float
+    pour_s: float
+    settle_s: float
+    taps: int
+    lost: int
+    left_in_funnel: int
+    settled: bool
+    jammed: bool
+    ke_final: float
+    pe_released: float
+    wall_s: float
+    steps_per_s: float
+    snapshot: object = field(default=None, repr=False)
+    log: tuple = ()
+
+
+def template_bounding_radius(disks) -> float:
+    """Radius of the circle about the template origin that contains all its disks."""
+    d = np.asarray(disks, dtype=float)
+    return float(np.max(np.hypot(d[:, 0], d[:, 1]) + d[:, 2]))
+
+
+def _lattice(geom: FunnelGeometry, n: int, spacing: float, rng, y_start: float):
+    """``n`` lattice points inside funnel + hopper, bottom rows first, jittered."""
+    pts = []
+    row = 0
+    y = y_start + 0.5 * spacing
+    while len(pts) < n:
+        half = geom.half_width_at(y - 0.5 * spacing) - 0.5 * spacing
+        if half >= 0:
+            k = int(math.floor(2 * half / spacing)) + 1
+            xs = (np.arange(k) - 0.5 * (k - 1)) * spacing
+            if row % 2 and k > 1:
+                xs = xs + 0.25 * spacing * (1 if row % 4 == 1 else -1)
+                xs = xs[np.abs(xs) <= half]
+            for xv in xs:
+                pts.append((xv, y))
+        y += spacing
+        row += 1
+        if row > 100000:  # pragma: no cover - guards a degenerate geometry
+            raise ValueError("funnel lattice does not fit the grains")
+    p = np.array(pts[:n])
+    return p
+
+
+def _energy_released(sim, pe0):
+    return pe0 - sim.potential_energy()
+
+
+def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
+                wall_friction: float = 0.3, contact: ContactSpec = ContactSpec(),
+                geometry: FunnelGeometry = FunnelGeometry(), effects: dict | None = None,
+                settle_ke_fraction: float = 1e-4, max_time: float = 10.0,
+                fill_time_max: float = 0.5, check_interval: float = 0.01,
+                jam_window: float = 0.06, max_taps: int = 60, tap_speed: float = 0.05,
+                tap_duration: float = 0.005, inertia: str = "sphere", skin: float | None = None,
+                seed: int = 0,
+                threads: int = 1, keep_snapshot: bool = True) -> PourResult:
+    """Pour ``grains`` through the funnel onto the plate and let the pile settle.
+
+    Parameters
+    ----------
+    grains : GrainSet
+        Sizes, shapes and density of the grains.
+    friction, base_friction, wall_friction : float
+        Sliding friction grain-grain, grain-plate and grain-funnel.
+    contact : ContactSpec
+        Contact law, stiffness, restitution and time step.
+    geometry : FunnelGeometry
+        Funnel, drop height and plate.
+    effects : dict of {name: {param: value}}, optional
+        Engine effects switched on by name (``dem.available_effects()``).
+    settle_ke_fraction : float
+        Stop when KE < this fraction of the potential energy released since the gate opened
+        (checked only once the funnel is empty).
+    max_time : float
+        Cap on simulated time after the gate opens, s.
+    seed : int
+        Seeds the lattice jitter and the orientations (same seed, same pour).
+
+    Returns
+    -------
+    PourResult
+    """
+    import dem
+
+    t_wall = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    radius = np.asarray(grains.radius, dtype=float)
+    tmpl = np.asarray(grains.template, dtype=np.int64)
+    n = radius.size
+    log = []
+
+    if skin is None:
+        # the engine's default (0.2 x smallest radius) rebuilds the neighbour list almost
+        # every step while grains fall; 0.4 x median radius rebuilds ~10x less often
+        skin = 0.4 * float(np.median(radius))
+    sim = dem.Simulation(contact=contact.law, gravity=(0.0, -9.81), dt=contact.dt,
+                         inertia=inertia, threads=threads, seed=seed,
+                         tangential_damping=contact.tangential_damping, skin=skin)
+    g_mod = contact.youngs_modulus / (2.0 * (1.0 + contact.poisson))
+    mat_kw = (dict(shear_modulus=g_mod, poisson=contact.poisson) if contact.law == "hertz"
+              else dict(kn=contact.youngs_modulus, ks=contact.youngs_modulus
+                        / (2.0 * (1.0 + contact.poisson))))
+    sand = sim.add_material("sand", density=grains.density, **mat_kw)
+    plate = sim.add_material("plate", density=grains.density, **mat_kw)
+    funnel = sim.add_material("funnel", density=grains.density, **mat_kw)
+    e = contact.restitution
+    sim.set_pair(sand, sand, friction=friction, restitution=e)
+    sim.set_pair(sand, plate, friction=base_friction, restitution=e)
+    sim.set_pair(sand, funnel, friction=wall_friction, restitution=e)
+    for name, params in (effects or {}).items():
+        sim.add_effect(name, **dict(params))
+
+    # -- walls: plate, catch tray, funnel (with hopper extension), gate
+    g = geometry
+    L = g.plate_half_width
+    sim.add_wall((-L, 0.0), (L, 0.0), material=plate)
+    _add_troughs(sim, L, g.tray_depth, plate)
+
+    bound = np.where(tmpl >= 0, 0.0, radius)
+    scale = math.sqrt(math.pi) * radius       # unit-area template -> area pi r^2
+    if len(grains.templates):
+        brad = np.array([template_bounding_radius(t) for t in grains.templates])
+        bound = np.where(tmpl >= 0, brad[np.clip(tmpl, 0, None)] * scale, radius)
+    spacing = 2.0 * float(bound.max()) * 1.02
+    pts = _lattice(g, n, spacing, rng, g.drop_height)
+    top_fill = float(pts[:, 1].max()) + spacing
+    y_top = g.drop_height + g.height
+    hopper_top = max(y_top, top_fill) + spacing
+    walls = []
+    for s in (-1.0, 1.0):
+        poly = [(s * 0.5 * g.tip_diameter, g.drop_height),
+                (s * 0.5 * g.tip_diameter, g.drop_height + g.tip_length),
+                (s * 0.5 * g.top_diameter, y_top)]
+        if hopper_top > y_top:
+            poly.append((s * 0.5 * g.top_diameter, hopper_top))
+        walls += list(sim.add_polyline(poly, material=funnel))
+    gate = sim.add_wall((-0.5 * g.tip_diameter - spacing, g.drop_height),
+                        (0.5 * g.tip_diameter + spacing, g.drop_height), material=funnel)
+
+    # -- grains on the lattice: jitter keeps them inside their cells
+    room = 0.5 * (spacing - 2.0 * bound)
+    px = pts[:, 0] + rng.uniform(-1.0, 1.0, n) * room * 0.5
+    py = pts[:, 1] + rng.uniform(-1.0, 1.0, n) * room * 0.5
+    ball = tmpl < 0
+    if ball.any():
+        sim.add_balls(px[ball], py[ball], radius[ball], material=sand)
+    if (~ball).any():
+        angle = rng.uniform(0.0, 2.0 * math.pi, int((~ball).sum()))
+        sim.add_clumps([np.asarray(t, dtype=float) for t in grains.templates], tmpl[~ball],
+                       px[~ball], py[~ball], angle=angle, scale=scale[~ball], material=sand)
+
+    def steps_for(t):
+        return max(1, int(round(t / sim.dt)))
+
+    # -- fill: grains settle on the gate
+    sim.run(steps=1)
+    dt = sim.dt
+    pe_start = sim.potential_energy()
+    t = 0.0
+    while t < fill_time_max:
+        sim.run(steps=steps_for(check_interval))
+        t = sim.time
+        released = pe_start - sim.potential_energy()
+        if t >= min(0.05, fill_time_max) and sim.kinetic_energy() < 0.01 * max(released, 1e-30):
+            break
+    fill_s = sim.time
+    log.append(f"fill: {fill_s:.3f} s simulated, {sim.step} steps")
+
+    # -- pour
+    sim.remove_wall(gate)
+    t_open = sim.time
+    pe_open = sim.potential_energy()
+    taps = 0
+    pour_s = math.nan
+    settled = False
+    last_count, last_change = n, t_open
+    y_gate = g.drop_height
+    mask_in = None
+    while sim.time - t_open < max_time:
+        sim.run(steps=steps_for(check_interval))
+        snap = sim.snapshot()
+        mask_in = (snap.y > y_gate - 0.5 * spacing) & (np.abs(snap.x) < 0.5 * g.top_diameter
+                                                      + spacing)
+        grains_in = _count_grains(snap, mask_in)
+        now = sim.time
+        if grains_in != last_count:
+            last_count, last_change = grains_in, now
+        if grains_in == 0:
+            if math.isnan(pour_s):
+                pour_s = now - t_open
+                log.append(f"funnel empty after {pour_s:.3f} s, {taps} tap(s)")
+            released = pe_open - sim.potential_energy()
+            if released > 0 and sim.kinetic_energy() < settle_ke_fraction * released:
+                settled = True
+                break
+        elif now - last_change > jam_window:
+            if taps >= max_taps:
+                log.append(f"jammed: {grains_in} grain(s) left after {taps} taps")
+                break
+            _tap(sim, walls, tap_speed, tap_duration, steps_for)
+            taps += 1
+            last_change = sim.time
+    settle_s = sim.time - t_open
+    snap = sim.snapshot()
+    ke = sim.kinetic_energy()
+    released = pe_open - sim.potential_energy()
+    in_funnel = (snap.y > y_gate - 0.5 * spacing) & (np.abs(snap.x) < 0.5 * g.top_diameter
+                                                     + spacing)
+    left = _count_grains(snap, in_funnel)
+    on_plate = (snap.y > 0.0) & (np.abs(snap.x) <= L) & ~in_funnel
+    lost = _count_grains(snap, snap.y < 0.0)
+    log.append(f"end: t={sim.time:.3f} s, steps={sim.step}, KE={ke:.3e} J, "
+               f"PE released={released:.3e} J, settled={settled}, lost={lost}")
+    wall = time.perf_counter() - t_wall
+    return PourResult(
+        x=np.array(snap.x), y=np.array(snap.y), r=np.array(snap.r),
+        clump=np.array(snap.clump), on_plate=on_plate, n_grains=n, n_disks=int(snap.x.size),
+        steps=int(sim.step), dt=float(dt), simulated_s=float(sim.time), fill_s=float(fill_s),
+        pour_s=float(pour_s), settle_s=float(settle_s), taps=taps, lost=lost,
+        left_in_funnel=left, settled=settled, jammed=left > 0, ke_final=float(ke),
+        pe_released=float(released), wall_s=wall, steps_per_s=sim.step / max(wall, 1e-9),
+        snapshot=snap if keep_snapshot else None, log=tuple(log))
+
+
+def _add_troughs(sim, half_width, depth, material):
+    """V-shaped catch troughs beyond both plate ends: a grain that leaves the plate drops in
+    and wedges at the bottom (on a flat tray a plain disk would roll for ever and keep the
+    kinetic energy up)."""
+    w = max(0.15, 5 * depth)
+    for s in (-1.0, 1.0):
+        x0 = s * half_width
+        sim.add_polyline([(x0, -1e-3), (x0 + s * 0.5 * w, -depth - 0.5 * w),
+                          (x0 + s * w, -1e-3), (x0 + s * w, 0.5 * w)], material=material)
+
+
+def _count_grains(snap, mask) -> int:
+    """Grains (a clump counts once) among the disks selected by ``mask``."""
+    clump = np.asarray(snap.clump)[mask]
+    return int(np.sum(clump < 0) + np.unique(clump[clump >= 0]).size)
+
+
+def _tap(sim, walls, speed, duration, steps_for):
+    """Shake the funnel sideways (+v, -v, -v, +v) and bring it back where it was."""
+    for v in (speed, -speed, -speed, speed):
+        for w in walls:
+            sim.set_wall_velocity(w, (v, 0.0))
+        sim.run(steps=steps_for(duration))
+    for w in walls:
+        sim.set_wall_velocity(w, (0.0, 0.0))

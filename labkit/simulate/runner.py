@@ -1,0 +1,484 @@
+"""Run virtual angle-of-repose tests: one (:func:`run_repose`) or many (:func:`run_many`).
+
+``labkit`` reaches the engine only through :mod:`dem.scenarios` (a data contract: radii in m,
+unit-area clump templates, density, friction, contact, effects) and measures the final pile
+with :func:`labkit.repose.measure_model_pile`, the function used on the lab photos' profiles.
+
+Many runs: each (configuration, seed) is an independent task. By default a local process pool
+over all cores runs them; with ``scheduler=ADDRESS`` (or a ``dask.distributed.Client``) the same
+tasks go to a Dask cluster. Results are written to a :class:`~labkit.simulate.store.RunStore`
+by this process as they finish, so an interrupted sweep resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from labkit.errors import ComputationError, InputError
+from labkit.simulate.config import PRESETS, ReposeConfig, config_hash
+from labkit.simulate.sample import sample_radii
+from labkit.simulate.store import RunStore, code_version, run_key
+
+__all__ = ["ReposeRun", "run_repose", "run_many", "thesis_clump", "summarise_seeds",
+           "pour_grains"]
+
+#: Height band of the flank fits, fractions of the pile height ("near the mid-height of the
+#: slope", thesis Section 5.3; the peers' analyze_pile.py uses 25-75 % too).
+BAND = (0.25, 0.75)
+
+
+@dataclass(frozen=True, eq=False)
+class ReposeRun:
+    """One finished virtual test (angles in degrees, lengths in mm, times in s).
+
+    ``particles`` counts the grains in the measured pile, ``particles_total`` all grains;
+    ``simulated_s`` is the physical time simulated, ``settle_s`` the time from opening the gate
+    to the energy criterion, ``wall_s`` the run's wall-clock time. ``cached`` is True when the
+    run came from the store. ``x_m, y_m, r_m, clump`` hold the final disks (every clump member)
+    when kept.
+    """
+
+    config: ReposeConfig
+    seed: int
+    key: str
+    config_hash: str
+    mean_deg: float
+    left_deg: float
+    right_deg: float
+    mean_se_deg: float
+    height_mm: float
+    base_width_mm: float
+    particles: int
+    particles_total: int
+    disks: int
+    lost: int
+    left_in_funnel: int
+    taps: int
+    settled: bool
+    jammed: bool
+    steps: int
+    dt_s: float
+    simulated_s: float
+    fill_s: float
+    pour_s: float
+    settle_s: float
+    wall_s: float
+    steps_per_s: float
+    ke_final_j: float
+    pe_released_j: float
+    code_version: str
+    warnings: tuple = ()
+    log: tuple = ()
+    cached: bool = False
+    x_m: np.ndarray | None = field(default=None, repr=False)
+    y_m: np.ndarray | None = field(default=None, repr=False)
+    r_m: np.ndarray | None = field(default=None, repr=False)
+    clump: np.ndarray | None = field(default=None, repr=False)
+
+    _ARRAYS = ("x_m", "y_m", "r_m", "clump")
+
+    def to_dict(self, arrays: bool = False) -> dict:
+        """JSON-ready dict (config as its dict; arrays only if asked)."""
+        d = {}
+        for f in dataclasses.fields(self):
+            if f.name in self._ARRAYS and not arrays:
+                continue
+            v = getattr(self, f.name)
+            d[f.name] = v.to_dict() if f.name == "config" else v
+        return d
+
+    @classmethod
+    def from_record(cls, rec: dict) -> ReposeRun:
+        """Rebuild from a :class:`RunStore` record."""
+        res = dict(rec["result"])
+        res.pop("config", None)
+        for k in ("warnings", "log"):
+            res[k] = tuple(res.get(k) or ())
+        for k in ("mean_deg", "left_deg", "right_deg", "mean_se_deg", "height_mm",
+                  "base_width_mm", "pour_s"):
+            if res.get(k) is None:
+                res[k] = math.nan
+        arrays = rec.get("arrays") or {}
+        res.update({k: arrays.get(k) for k in cls._ARRAYS})
+        res["cached"] = True
+        names = {f.name for f in dataclasses.fields(cls)}
+        return cls(config=ReposeConfig.from_dict(rec["config"]),
+                   **{k: v for k, v in res.items() if k in names and k != "config"})
+
+
+# ----------------------------------------------------------------------------- grains
+def thesis_clump(sand: str) -> np.ndarray:
+    """The thesis's 4-ball clump of ``sand`` (Table 7.1) as ``[x, y, r]`` rows, relative
+    units.
+
+    Examples
+    --------
+    >>> thesis_clump("Sile")[:, 2].tolist()
+    [7.5, 7.3, 6.0, 7.5]
+    """
+    rows = []
+    with resources.files("labkit.simulate").joinpath("data/clumps_thesis.csv").open() as fh:
+        for row in csv.DictReader(fh):
+            if row["sand"] == sand:
+                rows.append([float(row["x"]), float(row["y"]), float(row["radius"])])
+    if not rows:
+        raise InputError(f"no thesis clump (Table 7.1) for sand {sand!r}", field="sand")
+    return np.array(rows)
+
+
+def _unit_area(disks) -> np.ndarray:
+    """Template moved to its centroid and scaled to unit area (the dem clump contract)."""
+    import dem
+
+    d = np.asarray(disks, dtype=float)
+    area, centroid, _ = dem.clump_mass_properties(d, 1.0, inertia="disk")
+    out = d.copy()
+    out[:, :2] -= np.asarray(centroid)
+    return out / math.sqrt(area)
+
+
+def _templates(cfg: ReposeConfig):
+    """(names, unit-area templates) the grains of ``cfg`` are drawn from."""
+    if cfg.shape == "balls" or cfg.balls_per_clump == 1:
+        return (), ()
+    if cfg.clump_library:
+        import dem
+
+        try:
+            lib = dem.load_clump_library(cfg.clump_library)
+        except (OSError, ValueError) as exc:
+            raise InputError(str(exc), file=cfg.clump_library, field="clump_library") from None
+        if cfg.clump_templates:
+            want = set(cfg.clump_templates)
+            lib = [t for t in lib if t.name in want]
+            missing = want - {t.name for t in lib}
+            if missing:
+                raise InputError(f"templates {sorted(missing)} not in the library",
+                                 file=cfg.clump_library, field="clump_templates")
+        if cfg.balls_per_clump:
+            sized = [t for t in lib if len(t.disks) == cfg.balls_per_clump]
+            lib = sized or lib
+        if not lib:
+            raise InputError("the clump library has no templates", file=cfg.clump_library,
+                             field="clump_library")
+        return tuple(t.name for t in lib), tuple(_unit_area(t.disks) for t in lib)
+    if cfg.balls_per_clump == 4:
+        return (f"{cfg.sand}_table7.1",), (_unit_area(thesis_clump(cfg.sand)),)
+    if cfg.balls_per_clump == 2:
+        # Section 7.3 clump 1: two equal balls, centre distance = radius (sphericity 0.80)
+        return ("two_ball_S0.80",), (_unit_area([[0.0, 0.0, 1.0], [1.0, 0.0, 1.0]]),)
+    raise InputError(f"no built-in clump with {cfg.balls_per_clump} balls: give a clump_library "
+                     "(labkit clumps) or use 1, 2 or 4", field="balls_per_clump")
+
+
+def pour_grains(cfg: ReposeConfig, seed: int):
+    """The :class:`dem.scenarios.GrainSet` of a resolved configuration and seed."""
+    from dem.scenarios import GrainSet
+
+    rng = np.random.default_rng([int(seed), 7919])
+    radius = sample_radii(cfg.gradation, cfg.particle_count, rng, cfg.size_convention)
+    names, templates = _templates(cfg)
+    if templates:
+        template = rng.integers(0, len(templates), size=radius.size)
+    else:
+        template = np.full(radius.size, -1, dtype=np.int64)
+    return GrainSet(radius=radius, template=template, templates=templates,
+                    density=float(cfg.density_kg_m3))
+
+
+# ----------------------------------------------------------------------------- one run
+def run_repose(config: ReposeConfig, seed: int = 0, *, keep_arrays: bool = True,
+               vtk_stem=None, png_path=None, threads: int = 1) -> ReposeRun:
+    """Run one virtual angle-of-repose test and measure the pile.
+
+    Parameters
+    ----------
+    config : ReposeConfig
+        The test (unset values are filled from its preset).
+    seed : int
+        Seeds the sample (sizes, clump choice) and the fill lattice; same seed, same run.
+    keep_arrays : bool
+        Keep the final disk positions and radii in the result.
+    vtk_stem : path-like, optional
+        Write the final state as VTK (``<stem>_balls.vtu``, ``<stem>_walls.vtu``).
+    png_path : path-like, optional
+        Write an image of the pile with the fitted flank lines.
+
+    Returns
+    -------
+    ReposeRun
+        Angles from :func:`labkit.repose.measure_model_pile` on the grains resting on the plate
+        (band 25-75 % of the height); NaN angles with a warning if no pile formed.
+    """
+    from dem.scenarios import ContactSpec, FunnelGeometry, PeersGeometry, funnel_pour, peers_pour
+
+    cfg = config.resolved()
+    seed = int(seed)
+    grains = pour_grains(cfg, seed)
+    c = cfg.contact
+    spec = ContactSpec(law=c.model, youngs_modulus=c.youngs_modulus_pa, poisson=c.poisson,
+                       restitution=c.restitution, dt=c.time_step_s or None,
+                       tangential_damping=1.0 if cfg.geometry == "peers" else 0.0)
+    effects = {name: dict(params) for name, params in cfg.effects}
+    try:
+        if cfg.geometry == "funnel":
+            pour = funnel_pour(grains, friction=cfg.friction, base_friction=cfg.base_friction,
+                               wall_friction=cfg.wall_friction, contact=spec,
+                               geometry=FunnelGeometry(drop_height=cfg.drop_height_mm * 1e-3),
+                               effects=effects, settle_ke_fraction=cfg.settle_ke_fraction,
+                               max_time=cfg.max_simulated_s, seed=seed, threads=threads,
+                               fill_time_max=PRESETS[cfg.preset]["fill_time_s"],
+                               keep_snapshot=vtk_stem is not None)
+        else:
+            if grains.templates:
+                raise InputError("the peers' pour is of plain disks: use shape 'balls'",
+                                 field="geometry")
+            top = cfg.drop_height_mm * 1e-3
+            pour = peers_pour(grains.radius, density=grains.density, friction=cfg.friction,
+                              base_friction=cfg.base_friction, contact=spec,
+                              geometry=PeersGeometry(region_bottom=top, region_top=top + 0.05),
+                              effects=effects, settle_ke_fraction=cfg.settle_ke_fraction,
+                              max_time=cfg.max_simulated_s, seed=seed, threads=threads,
+                              keep_snapshot=vtk_stem is not None)
+    except InputError:
+        raise
+    except Exception as exc:  # the engine's InstabilityError and friends
+        raise ComputationError(f"{cfg.label()} seed {seed}: {type(exc).__name__}: {exc}") \
+            from exc
+
+    warnings = []
+    if not pour.settled:
+        warnings.append(f"not settled within {cfg.max_simulated_s} s (KE {pour.ke_final:.2e} J"
+                        f" = {pour.ke_final / max(pour.pe_released, 1e-300):.1e} of PE released)")
+    if pour.jammed:
+        warnings.append(f"{pour.left_in_funnel} grain(s) left in the funnel (jammed)")
+    sel = pour.on_plate
+    angles = dict(mean_deg=math.nan, left_deg=math.nan, right_deg=math.nan,
+                  mean_se_deg=math.nan, height_mm=math.nan, base_width_mm=math.nan)
+    n_pile = 0
+    res = None
+    try:
+        from labkit.repose import measure_model_pile
+
+        res = measure_model_pile(pour.x[sel], pour.y[sel], pour.r[sel], band=BAND,
+                                 base_y=0.0, source=f"{cfg.label()} seed {seed}")
+        angles = dict(mean_deg=res.mean_deg, left_deg=res.left_deg, right_deg=res.right_deg,
+                      mean_se_deg=res.mean_se_deg, height_mm=res.height * 1e3,
+                      base_width_mm=res.base_width * 1e3)
+        n_disk_pile = int(res.inputs.get("n_pile_particles", sel.sum()))
+        n_pile = int(round(n_disk_pile * pour.n_grains / max(pour.n_disks, 1)))
+        warnings += list(res.warnings)
+    except InputError as exc:
+        warnings.append(f"no angle: {exc}")
+    if png_path is not None and res is not None:
+        from labkit.repose import plot_model_pile
+
+        plot_model_pile(pour.x[sel], pour.y[sel], pour.r[sel], res, png_path)
+    if vtk_stem is not None and pour.snapshot is not None:
+        import dem
+
+        Path(vtk_stem).parent.mkdir(parents=True, exist_ok=True)
+        dem.write_vtk(pour.snapshot, str(vtk_stem))
+    h = config_hash(cfg)
+    version = code_version()
+    keep = keep_arrays
+    return ReposeRun(
+        config=config, seed=seed, key=run_key(h, seed, version), config_hash=h, **angles,
+        particles=n_pile, particles_total=pour.n_grains, disks=pour.n_disks, lost=pour.lost,
+        left_in_funnel=pour.left_in_funnel, taps=pour.taps, settled=pour.settled,
+        jammed=pour.jammed, steps=pour.steps, dt_s=pour.dt, simulated_s=pour.simulated_s,
+        fill_s=pour.fill_s, pour_s=pour.pour_s, settle_s=pour.settle_s, wall_s=pour.wall_s,
+        steps_per_s=pour.steps_per_s, ke_final_j=pour.ke_final,
+        pe_released_j=pour.pe_released, code_version=version, warnings=tuple(warnings),
+        log=tuple(pour.log), x_m=pour.x if keep else None, y_m=pour.y if keep else None,
+        r_m=pour.r if keep else None, clump=pour.clump if keep else None)
+
+
+def _task(payload):
+    """Worker entry point: (config dict, seed) -> (result dict, arrays, log text)."""
+    cfg_dict, seed = payload
+    os.environ.setdefault("LABKIT_PROGRESS", "0")
+    t0 = time.perf_counter()
+    try:
+        run = run_repose(ReposeConfig.from_dict(cfg_dict), seed)
+    except Exception as exc:  # reported, not stored: a failed run is retried next time
+        return {"error": f"{type(exc).__name__}: {exc}", "seed": seed,
+                "wall_s": time.perf_counter() - t0}, None, ""
+    arrays = {k: getattr(run, k) for k in ReposeRun._ARRAYS if getattr(run, k) is not None}
+    return run.to_dict(), arrays, "\n".join(run.log)
+
+
+# ----------------------------------------------------------------------------- many runs
+def run_many(configs, seeds, scheduler=None, store=None, progress: bool = True, *,
+             workers: int | None = None, log_dir=None, fail_fast: bool = False,
+             task=None) -> list[ReposeRun]:
+    """Run every configuration with every seed; reuse stored runs; return in input order.
+
+    Parameters
+    ----------
+    configs : ReposeConfig or sequence of ReposeConfig
+    seeds : int or sequence of int
+        An int ``n`` means seeds ``0 .. n-1``.
+    scheduler : str or dask.distributed.Client, optional
+        Dask scheduler address (``tcp://host:8786``) or a client: tasks go to that cluster.
+        Default: a local process pool (``workers`` processes, default all cores; 1 = in this
+        process).
+    store : RunStore or path-like, optional
+        Finished runs are looked up here first and written here as they finish.
+    progress : bool
+        Show a bar over runs with ETA (stderr).
+    log_dir : path-like, optional
+        Keep each run's log as ``<log_dir>/<key>.log``.
+    fail_fast : bool
+        Raise on the first failed run; otherwise failed runs are left out of the result
+        and listed in the ComputationError raised at the end (after the others finished).
+    task : callable, optional
+        Replaces the worker function (payload -> (result, arrays, log)); for engines other
+        than :func:`run_repose`.
+
+    Returns
+    -------
+    list of ReposeRun
+        ``len(configs) * len(seeds)`` runs, configs outer, seeds inner.
+    """
+    from labkit.progress import progress as bar
+
+    if isinstance(configs, ReposeConfig):
+        configs = [configs]
+    configs = list(configs)
+    seeds = list(range(int(seeds))) if isinstance(seeds, (int, np.integer)) else list(seeds)
+    if store is not None and not isinstance(store, RunStore):
+        store = RunStore(store)
+    task = task or _task
+    version = code_version()
+    jobs = []
+    for cfg in configs:
+        h = config_hash(cfg)
+        for s in seeds:
+            jobs.append((cfg, int(s), h, run_key(h, s, version)))
+    results: dict[int, ReposeRun] = {}
+    todo = []
+    for i, (_cfg, _s, _h, key) in enumerate(jobs):
+        rec = store.get(key) if store is not None else None
+        if rec is not None:
+            results[i] = ReposeRun.from_record(rec)
+        else:
+            todo.append(i)
+    failures = []
+    pbar = bar(total=len(jobs), desc="repose runs", unit="run",
+               initial=len(jobs) - len(todo)) if progress else None
+
+    def finish(i, out):
+        result, arrays, log = out
+        cfg, s, h, key = jobs[i]
+        if "error" in result:
+            failures.append(f"{cfg.label()} seed {s}: {result['error']}")
+            if fail_fast:
+                raise ComputationError(failures[-1])
+        else:
+            if store is not None:
+                store.put(key, config_hash=h, seed=s, version=version,
+                          config=cfg.to_dict(), result=result, arrays=arrays, log=log,
+                          wall_s=result.get("wall_s"))
+            if log_dir is not None:
+                from labkit.fileio import write_text
+
+                write_text(Path(log_dir) / f"{key}.log", log + "\n")
+            results[i] = ReposeRun.from_record({"config": cfg.to_dict(), "result": result,
+                                                "arrays": arrays})
+            results[i] = dataclasses.replace(results[i], cached=False)
+        if pbar is not None:
+            pbar.update(1)
+
+    payloads = {i: (jobs[i][0].to_dict(), jobs[i][1]) for i in todo}
+    try:
+        if todo:
+            if scheduler is not None:
+                _run_dask(scheduler, task, payloads, finish)
+            else:
+                n_work = min(workers or os.cpu_count() or 1, len(todo))
+                if n_work <= 1:
+                    for i in todo:
+                        finish(i, task(payloads[i]))
+                else:
+                    _run_pool(n_work, task, payloads, finish)
+    finally:
+        if pbar is not None:
+            pbar.close()
+    if failures:
+        raise ComputationError(f"{len(failures)} of {len(jobs)} run(s) failed: "
+                               + "; ".join(failures[:5]))
+    return [results[i] for i in range(len(jobs))]
+
+
+def _run_pool(n_work, task, payloads, finish):
+    import concurrent.futures as cf
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    with cf.ProcessPoolExecutor(max_workers=n_work, mp_context=ctx) as ex:
+        futs = {ex.submit(task, p): i for i, p in payloads.items()}
+        try:
+            for fut in cf.as_completed(futs):
+                finish(futs[fut], fut.result())
+        except BaseException:
+            for f in futs:
+                f.cancel()
+            raise
+
+
+def _run_dask(scheduler, task, payloads, finish):
+    from dask.distributed import Client, as_completed
+
+    own = not hasattr(scheduler, "submit")
+    client = Client(scheduler) if own else scheduler
+    try:
+        idx = list(payloads)
+        futs = client.map(task, [payloads[i] for i in idx], pure=False)
+        where = {f.key: i for f, i in zip(futs, idx, strict=True)}
+        for fut in as_completed(futs):
+            finish(where[fut.key], fut.result())
+    finally:
+        if own:
+            client.close()
+
+
+def summarise_seeds(runs) -> dict:
+    """Mean, seed-to-seed standard deviation and count of the angles of some runs.
+
+    ``spread_deg`` is the sample standard deviation (n - 1) of the mean angles of the seeds
+    (NaN angles left out); ``se_deg = spread_deg / sqrt(n)``.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace as R
+    >>> rs = [R(mean_deg=a, left_deg=a - 1, right_deg=a + 1, wall_s=1.0, particles=100)
+    ...       for a in (30.0, 32.0, 34.0)]
+    >>> s = summarise_seeds(rs)
+    >>> s["mean_deg"], s["spread_deg"], round(s["se_deg"], 4), s["seeds"]
+    (32.0, 2.0, 1.1547, 3)
+    """
+    a = np.array([r.mean_deg for r in runs], dtype=float)
+    ok = np.isfinite(a)
+    n = int(ok.sum())
+
+    def mean_of(name):
+        v = np.array([getattr(r, name) for r in runs], dtype=float)
+        v = v[np.isfinite(v)]
+        return float(v.mean()) if v.size else math.nan
+
+    spread = float(np.std(a[ok], ddof=1)) if n > 1 else math.nan
+    return {"mean_deg": float(a[ok].mean()) if n else math.nan, "spread_deg": spread,
+            "se_deg": spread / math.sqrt(n) if n > 1 else math.nan, "seeds": n,
+            "runs": len(runs), "left_deg": mean_of("left_deg"),
+            "right_deg": mean_of("right_deg"), "particles": mean_of("particles"),
+            "wall_s": float(sum(r.wall_s for r in runs))}
