@@ -56,3 +56,15 @@ def test_bad_band_is_usage_error(tmp_path, capsys):
     code = main(["repose", str(SAMPLES), "--band", "0.8", "0.3", "--out", str(tmp_path)])
     assert code == 2
     assert "--band" in capsys.readouterr().err
+
+
+def test_band_option_reaches_the_fit(tmp_path, capsys):
+    code = main(["repose", str(SAMPLES / "sile_uniform.jpg"), "--band", "0.4", "0.6",
+                 "--out", str(tmp_path), "--no-figures", "--json"])
+    assert code == 0
+    doc = json.loads(capsys.readouterr().out)
+    row = doc["results"][0]
+    assert (row["band_lo"], row["band_hi"]) == (0.4, 0.6)
+    truth = pd.read_csv(SAMPLES / "truth.csv").set_index("image").loc["sile_uniform.jpg"]
+    # a narrower band: fewer points, still on the straight part of the flanks
+    assert abs(row["mean_deg"] - truth["mean_deg"]) <= 0.8

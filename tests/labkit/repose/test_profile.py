@@ -2,6 +2,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from labkit.errors import InputError
 from labkit.repose.profile import measure_profile
@@ -71,3 +73,39 @@ def test_bad_band(band):
 def test_flat_profile_rejected():
     with pytest.raises(InputError, match="no height"):
         measure_profile(np.arange(20.0), np.zeros(20))
+
+
+@settings(max_examples=40, deadline=None)
+@given(left=st.floats(15.0, 60.0), right=st.floats(15.0, 60.0),
+       apex=st.floats(-0.5, 0.5), base=st.floats(-10.0, 10.0), height=st.floats(0.1, 10.0))
+def test_any_wedge_recovered_exactly(left, right, apex, base, height):
+    # invariants: angles do not depend on where the pile stands, its height or base level
+    x = np.linspace(-1.0, 1.0, 1601) * height * 4.0 + apex
+    tl, tr = math.tan(math.radians(left)), math.tan(math.radians(right))
+    y = np.where(x < apex, height + (x - apex) * tl, height - (x - apex) * tr)
+    y = base + np.clip(y, 0.0, None)
+    r = measure_profile(x, y, base_y=base)
+    assert r.left_deg == pytest.approx(left, abs=1e-6)
+    assert r.right_deg == pytest.approx(right, abs=1e-6)
+    assert r.height == pytest.approx(height, rel=1e-3)
+    assert r.left_fit.x0 < r.left_fit.x1 < r.apex_x < r.right_fit.x0 < r.right_fit.x1
+
+
+def test_scaled_result_converts_lengths_only():
+    x, y = wedge(30.0, 35.0)
+    r = measure_profile(x, y, base_y=0.0)
+    s = r.scaled(10.0, "mm")  # e.g. 0.1 px per mm
+    assert s.unit == "mm"
+    assert s.height == pytest.approx(10.0 * r.height)
+    assert s.base_width == pytest.approx(10.0 * r.base_width)
+    assert s.left_deg == r.left_deg and s.right_deg == r.right_deg
+    # a line scaled in both axes keeps its slope; the intercept scales
+    assert s.left_fit.slope == r.left_fit.slope
+    assert s.left_fit.intercept == pytest.approx(10.0 * r.left_fit.intercept)
+
+
+def test_nan_marks_no_surface():
+    x, y = wedge(30.0, 30.0)
+    y = np.where(y > 0, y, np.nan)  # outside the pile: no surface at all
+    r = measure_profile(x, y, base_y=0.0)
+    assert r.left_deg == pytest.approx(30.0, abs=1e-6)
