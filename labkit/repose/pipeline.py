@@ -189,7 +189,8 @@ def measure_folders(dirs, *, manifest=None, band=DEFAULT_BAND, progress_desc="re
     """Measure every photo in ``dirs``.
 
     Returns ``(measurements, failures)``: a list of :class:`PhotoMeasurement` and a list of
-    ``(file, message)`` for the photos that could not be measured.
+    ``(file, message)`` for the photos that could not be measured (and for manifest rows
+    whose photo is not there).
     """
     from labkit.progress import progress
 
@@ -207,4 +208,9 @@ def measure_folders(dirs, *, manifest=None, band=DEFAULT_BAND, progress_desc="re
         done.append(PhotoMeasurement(image=str(path), result=m.result, baseline=m.baseline,
                                      px_per_mm=m.px_per_mm, result_mm=m.result_mm,
                                      meta=info))
+    found = {p.name for p in files}
+    for name in meta:
+        if name not in found:
+            failed.append((name, f"{manifest}: image {name!r} is listed but was not found in "
+                                 f"the folders given"))
     return done, failed

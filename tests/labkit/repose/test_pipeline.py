@@ -41,3 +41,14 @@ def test_folder_with_one_bad_photo_measures_the_rest(tmp_path):
     done, failed = measure_folders([tmp_path])
     assert [d.image.endswith("good.png") for d in done] == [True]
     assert len(failed) == 1 and "bad.png" in failed[0][1] and "no pile" in failed[0][1]
+
+
+def test_manifest_row_without_photo_is_a_failure(tmp_path):
+    img, _ = pile_photo(30.0, seed=1, size=(900, 600))
+    cv2.imwrite(str(tmp_path / "a.png"), img[..., ::-1])
+    man = tmp_path / "m.csv"
+    man.write_text("image,px_per_mm\na.png,2.5\nmissing.png,2.5\n")
+    done, failed = measure_folders([tmp_path], manifest=man)
+    assert len(done) == 1 and done[0].px_per_mm == 2.5
+    assert failed == [("missing.png", f"{man}: image 'missing.png' is listed but was not "
+                                      "found in the folders given")]
