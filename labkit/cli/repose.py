@@ -8,6 +8,7 @@ from pathlib import Path
 
 from labkit.cli._common import add_common_options, emit_json, out_dir
 from labkit.errors import InputError
+from labkit.repose.segment import MIN_SATURATION, SAND_HUE_DEG
 
 __all__ = ["register", "run", "CSV_COLUMNS"]
 
@@ -39,6 +40,13 @@ def register(subparsers) -> None:
     p.add_argument("--band", nargs=2, type=float, metavar=("LO", "HI"), default=[0.25, 0.75],
                    help="height band of the flank fits, fractions of the pile height "
                         "(default 0.25 0.75)")
+    p.add_argument("--sand-hue", nargs=2, type=float, metavar=("LO", "HI"),
+                   default=list(SAND_HUE_DEG),
+                   help="hue band of the sand, degrees on the HSV colour circle (default "
+                        f"{SAND_HUE_DEG[0]:g} {SAND_HUE_DEG[1]:g}: yellow to brown)")
+    p.add_argument("--min-saturation", type=float, default=MIN_SATURATION, metavar="S",
+                   help="least HSV saturation of a sand pixel, 0-1 (default "
+                        f"{MIN_SATURATION:g}; greys of wall and plate lie below)")
     p.add_argument("--no-figures", action="store_true",
                    help="do not write the annotated photos")
     add_common_options(p, default_out="out/repose")
@@ -77,7 +85,15 @@ def run(args) -> int:
                          f"{lo:g} {hi:g}", field="--band")
     if args.manifest is not None and not Path(args.manifest).is_file():
         raise InputError("manifest not found", file=args.manifest)
-    done, failed = measure_folders(args.dirs, manifest=args.manifest, band=(lo, hi))
+    h0, h1 = args.sand_hue
+    if not (0.0 <= h0 < h1 <= 360.0):
+        raise InputError(f"--sand-hue needs 0 <= LO < HI <= 360 (deg), got {h0:g} {h1:g}",
+                         field="--sand-hue")
+    if not (0.0 <= args.min_saturation < 1.0):
+        raise InputError(f"--min-saturation needs a value in [0, 1), got "
+                         f"{args.min_saturation:g}", field="--min-saturation")
+    done, failed = measure_folders(args.dirs, manifest=args.manifest, band=(lo, hi),
+                                   sand_hue=(h0, h1), min_saturation=args.min_saturation)
     if not done and not failed:
         raise InputError("no photos found (.png .jpg .jpeg .tif .tiff .bmp)",
                          file=", ".join(map(str, args.dirs)))

@@ -13,7 +13,7 @@ from labkit.errors import InputError, LabkitError
 from labkit.repose.baseline import Baseline, find_baseline
 from labkit.repose.profile import DEFAULT_BAND, measure_profile, silhouette_profile
 from labkit.repose.result import ReposeResult
-from labkit.repose.segment import image_too_dark, segment_pile
+from labkit.repose.segment import MIN_SATURATION, SAND_HUE_DEG, image_too_dark, segment_pile
 
 __all__ = ["PhotoMeasurement", "measure_photo", "read_image", "read_manifest",
            "measure_folders", "IMAGE_SUFFIXES", "MANIFEST_COLUMNS"]
@@ -51,7 +51,8 @@ def read_image(path) -> np.ndarray:
 
 
 def measure_photo(image, *, band=DEFAULT_BAND, base_row: float | None = None,
-                  px_per_mm: float | None = None, source: str | None = None
+                  px_per_mm: float | None = None, sand_hue=SAND_HUE_DEG,
+                  min_saturation: float = MIN_SATURATION, source: str | None = None
                   ) -> PhotoMeasurement:
     """Measure the angle of repose on a side-view photo of a pile on a plate.
 
@@ -66,6 +67,8 @@ def measure_photo(image, *, band=DEFAULT_BAND, base_row: float | None = None,
         (:func:`labkit.repose.baseline.find_baseline`), which also levels a tilted camera.
     px_per_mm : float, optional
         Scale; when given, ``result_mm`` carries height and widths in mm.
+    sand_hue, min_saturation
+        Colour of the sand (see :func:`labkit.repose.segment.segment_pile`).
     source : str, optional
         Name for messages (default: the file name).
 
@@ -101,7 +104,8 @@ def measure_photo(image, *, band=DEFAULT_BAND, base_row: float | None = None,
             raise InputError(f"base_row must be inside the image (0-{rgb.shape[0]} px), got "
                              f"{base_row:g}", file=source, field="base_row")
         base = Baseline(row0=base_row, slope=0.0, method="manifest base_row")
-    sil = segment_pile(rgb, base, source=source)
+    sil = segment_pile(rgb, base, sand_hue=sand_hue, min_saturation=min_saturation,
+                       source=source)
     u, v = silhouette_profile(sil.soft, base, cols=(sil.bbox[1], sil.bbox[3]), rgb=rgb)
     warn = []
     if abs(base.tilt_deg) > 0.05:
@@ -185,7 +189,8 @@ def find_images(dirs) -> list:
     return files
 
 
-def measure_folders(dirs, *, manifest=None, band=DEFAULT_BAND, progress_desc="repose"):
+def measure_folders(dirs, *, manifest=None, band=DEFAULT_BAND, sand_hue=SAND_HUE_DEG,
+                    min_saturation: float = MIN_SATURATION, progress_desc="repose"):
     """Measure every photo in ``dirs``.
 
     Returns ``(measurements, failures)``: a list of :class:`PhotoMeasurement` and a list of
@@ -201,7 +206,8 @@ def measure_folders(dirs, *, manifest=None, band=DEFAULT_BAND, progress_desc="re
         info = meta.get(path.name, {})
         try:
             m = measure_photo(path, band=band, base_row=info.get("base_row"),
-                              px_per_mm=info.get("px_per_mm"), source=path.name)
+                              px_per_mm=info.get("px_per_mm"), sand_hue=sand_hue,
+                              min_saturation=min_saturation, source=path.name)
         except LabkitError as exc:
             failed.append((str(path), str(exc)))
             continue

@@ -44,17 +44,18 @@ def image_too_dark(rgb) -> float | None:
     return p99 if p99 < DARK_LUMINANCE else None
 
 
-def _sand_like(rgb):
+def _sand_like(rgb, hue, min_sat):
     import cv2
 
     f = cv2.GaussianBlur(np.asarray(rgb, np.float32) / 255.0, (0, 0), 1.5)
     hsv = cv2.cvtColor(f, cv2.COLOR_RGB2HSV)  # H in degrees 0-360 for float input
     h, s, v = hsv[..., 0], hsv[..., 1], hsv[..., 2]
-    return (h >= SAND_HUE_DEG[0]) & (h <= SAND_HUE_DEG[1]) & (s >= MIN_SATURATION) & (
+    return (h >= hue[0]) & (h <= hue[1]) & (s >= min_sat) & (
         v > 0.04)
 
 
-def segment_pile(rgb, base: Baseline, *, source: str = "image") -> Silhouette:
+def segment_pile(rgb, base: Baseline, *, sand_hue=SAND_HUE_DEG,
+                 min_saturation: float = MIN_SATURATION, source: str = "image") -> Silhouette:
     """Segment the pile standing on the plate.
 
     Parameters
@@ -63,6 +64,10 @@ def segment_pile(rgb, base: Baseline, *, source: str = "image") -> Silhouette:
         The photo.
     base : Baseline
         The plate's top edge.
+    sand_hue : (float, float)
+        Hue band of the sand, degrees on the HSV circle (default :data:`SAND_HUE_DEG`).
+    min_saturation : float
+        Least HSV saturation (0-1) of a sand pixel (default :data:`MIN_SATURATION`).
 
     Returns
     -------
@@ -89,18 +94,25 @@ def segment_pile(rgb, base: Baseline, *, source: str = "image") -> Silhouette:
     H, W = rgb.shape[:2]
     cols, rows = np.meshgrid(np.arange(W, dtype=np.float32), np.arange(H, dtype=np.float32))
     _, v = base.to_level(cols, rows)
-    cand = _sand_like(rgb) & (v > 0.5)
+    lo, hi = (float(t) for t in sand_hue)
+    if not (0.0 <= lo < hi <= 360.0):
+        raise InputError(f"sand hue band must satisfy 0 <= lo < hi <= 360 deg, got ({lo:g}, "
+                         f"{hi:g})", field="sand_hue")
+    if not (0.0 <= min_saturation < 1.0):
+        raise InputError(f"min_saturation must be in [0, 1), got {min_saturation:g}",
+                         field="min_saturation")
+    cand = _sand_like(rgb, (lo, hi), min_saturation) & (v > 0.5)
     kern = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
     cand = cv2.morphologyEx(cand.astype(np.uint8), cv2.MORPH_OPEN, kern).astype(bool)
     lab, n = ndimage.label(cand)
     if n == 0:
-        raise InputError("no pile found: nothing sand-coloured stands on the plate",
-                         file=source)
+        raise InputError(f"no pile found: nothing sand-coloured (hue {lo:g}-{hi:g} deg, "
+                         f"saturation >= {min_saturation:g}) stands on the plate", file=source)
     low = lab[(v > 0.5) & (v < 4.0)]
     on_plate = np.unique(low[low > 0])
     if on_plate.size == 0:
-        raise InputError("no pile found: nothing sand-coloured stands on the plate",
-                         file=source)
+        raise InputError(f"no pile found: nothing sand-coloured (hue {lo:g}-{hi:g} deg, "
+                         f"saturation >= {min_saturation:g}) stands on the plate", file=source)
     areas = ndimage.sum_labels(np.ones_like(lab), lab, on_plate)
     order = np.argsort(-areas)
     big = float(areas[order[0]])

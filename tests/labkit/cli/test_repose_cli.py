@@ -68,3 +68,15 @@ def test_band_option_reaches_the_fit(tmp_path, capsys):
     truth = pd.read_csv(SAMPLES / "truth.csv").set_index("image").loc["sile_uniform.jpg"]
     # a narrower band: fewer points, still on the straight part of the flanks
     assert abs(row["mean_deg"] - truth["mean_deg"]) <= 0.8
+
+
+def test_sand_colour_options_reach_the_segmentation(tmp_path, capsys):
+    # a blue hue band: the (yellow-brown) sand of the sample is no longer sand
+    code = main(["repose", str(SAMPLES / "sile_uniform.jpg"), "--sand-hue", "200", "260",
+                 "--out", str(tmp_path), "--no-figures"])
+    assert code == 2
+    assert "no pile found" in capsys.readouterr().err and "hue 200-260" in \
+        (tmp_path / "repose_failures.csv").read_text()
+    code = main(["repose", str(SAMPLES), "--min-saturation", "1.5", "--out", str(tmp_path)])
+    assert code == 2
+    assert "--min-saturation" in capsys.readouterr().err
