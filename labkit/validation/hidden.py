@@ -159,11 +159,14 @@ def run_hidden(predict, model: ModelFile, design: pd.DataFrame, case: HiddenCase
 #: Conditions of the standard design: a 2^(4-1) fractional factorial (8 tests) in which
 #: shape, base plate, grain size and humidity vary independently (humidity = the product
 #: of the other three factors, so every main effect is orthogonal to the others).
+#: The fine class (No.30-No.50, 0.30-0.60 mm) runs with half the quick preset's time step:
+#: the critical step scales with the smallest member radius.
 SIEVE_RANGES = {
     "No.16-No.40": {"grading": "uniform"},
-    "No.40-No.70": {"grading": "custom", "gradation": [[0.21, 0.42, 1.0]]},
+    "No.30-No.50": {"grading": "custom", "gradation": [[0.30, 0.60, 1.0]],
+                    "contact.time_step_s": 5.0e-6},
 }
-D50_MM = {"No.16-No.40": 0.8, "No.40-No.70": 0.3}
+D50_MM = {"No.16-No.40": 0.8, "No.30-No.50": 0.45}
 
 
 def standard_design() -> pd.DataFrame:
@@ -171,8 +174,8 @@ def standard_design() -> pd.DataFrame:
     rows = []
     for bpc in (1, 4):
         for mat in ("glass", "rubber"):
-            for sieve in ("No.16-No.40", "No.40-No.70"):
-                sign = ((bpc == 4) == (mat == "rubber")) == (sieve == "No.40-No.70")
+            for sieve in ("No.16-No.40", "No.30-No.50"):
+                sign = ((bpc == 4) == (mat == "rubber")) == (sieve == "No.30-No.50")
                 rows.append({"test_id": f"T{len(rows) + 1}", "balls_per_clump": bpc,
                              "base_material": mat, "sieve_range": sieve,
                              "d50_mm": D50_MM[sieve],
