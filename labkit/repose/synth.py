@@ -192,11 +192,13 @@ def pile_photo(left_deg: float, right_deg: float | None = None, *, sand: str = "
     # world frame: u right, v up from the plate's top edge, origin below the image centre
     plate_row = H * rng.uniform(0.70, 0.78)
     cx, cy = W / 2.0, H / 2.0
-    cols, rows = np.meshgrid(np.arange(W, dtype=np.float64), np.arange(H, dtype=np.float64))
+    # float32 grids: 1e-4 px resolution at 2000 px, half the memory traffic of float64
+    cols, rows = np.meshgrid(np.arange(W, dtype=np.float32), np.arange(H, dtype=np.float32))
     th = math.radians(tilt)
-    xw, yw = cols - cx, cy - rows
-    u = math.cos(th) * xw + math.sin(th) * yw
-    v = -math.sin(th) * xw + math.cos(th) * yw - (cy - plate_row)
+    xw, yw = cols - np.float32(cx), np.float32(cy) - rows
+    u = np.float32(math.cos(th)) * xw + np.float32(math.sin(th)) * yw
+    v = (np.float32(-math.sin(th)) * xw + np.float32(math.cos(th)) * yw
+         - np.float32(cy - plate_row))
 
     # --- background wall, clutter -----------------------------------------------------
     wall_h = rng.uniform(0, 180)
