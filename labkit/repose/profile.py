@@ -137,12 +137,10 @@ def measure_profile(x, y, *, band=DEFAULT_BAND, base_y=None, unit: str = "m",
                          field="profile")
     covered = h > TOE_FRACTION * height
     # footprint: contiguous covered run around the apex (lone grains beyond a gap excluded)
-    i0 = i_apex
-    while i0 > 0 and covered[i0 - 1]:
-        i0 -= 1
-    i1 = i_apex
-    while i1 < x.size - 1 and covered[i1 + 1]:
-        i1 += 1
+    gaps = np.flatnonzero(~covered)
+    left_gaps, right_gaps = gaps[gaps < i_apex], gaps[gaps > i_apex]
+    i0 = int(left_gaps[-1]) + 1 if left_gaps.size else 0
+    i1 = int(right_gaps[0]) - 1 if right_gaps.size else x.size - 1
     xs, hs = x[i0:i1 + 1], h[i0:i1 + 1]
     toe_l, toe_r = float(xs[0]), float(xs[-1])
     width = toe_r - toe_l
