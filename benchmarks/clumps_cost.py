@@ -8,11 +8,11 @@ plain balls and as clumps of N = 1, 2, 4, 8, 16 disks fitted to a Sile-shaped gr
 every run's critical step), so the cost per step compares like with like; the engine's
 critical step of each N is printed too, since smaller member disks also force a smaller step.
 
-Measured: the grains are first deposited (untimed, long enough for the top row to fall and
-come to rest: the first call also compiles the kernels), then the wall time of ``--steps``
-steps of the settled bed is taken: seconds per step, microseconds per grain-step and per
-member-disk-step, contacts per grain, and the ratio to plain balls. A pile snapshot of the N = 4 run is
-rendered to PNG when ``--png`` is given.
+Measured: the grains are first deposited (untimed, with local damping until they rest: the
+first call also compiles the kernels), then the process CPU time of ``--steps`` undamped
+steps of the settled bed is taken (CPU time, since the machine may be shared): seconds per
+step, microseconds per grain-step and per member-disk-step, contacts per grain, and the
+ratio to plain balls. The N = 4 bed is rendered to PNG when ``--png`` is given.
 
 Run:  python benchmarks/clumps_cost.py [--grains 1000] [--steps 4000] [--png out/pile.png]
 """
@@ -29,7 +29,6 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import dem  # noqa: E402
-
 from labkit.clumps import ClumpPacker, chart_outline, normalise_disks, place_clumps  # noqa: E402
 
 NS = (1, 2, 4, 8, 16)
@@ -88,28 +87,33 @@ def main(argv=None) -> int:
     dt = args.dt
     print(f"{args.grains} grains, dt = {dt:.3e} s for every run, {args.steps} timed steps "
           "of the settled bed; threads = 1")
-    print(f"{'grains as':<14} {'IoU':>6} {'members':>8} {'crit dt s':>10} {'deposit s':>9} "
+    print(f"{'grains as':<14} {'IoU':>6} {'members':>8} {'crit dt s':>10} {'deposit':>9} "
           f"{'contacts':>8} "
           f"{'s/step':>10} {'us/grain-step':>14} {'us/disk-step':>13} {'x balls':>8}")
     base = None
     rows = []
     fall = np.sqrt(2 * float(y.max()) / 9.81)
-    deposit = int(1.6 * fall / dt)
-    print(f"deposit: {deposit} steps ({1.6 * fall:.3f} s simulated), untimed")
+    max_deposit = int(6.0 * fall / dt)
+    print(f"deposit: local damping 0.5 until the kinetic energy is below 1e-6 of the potential "
+          f"energy released (at most {max_deposit} steps), untimed")
     for kind, n, tpl in runs:
         sim = build(kind, n, x, y, r, width, dt=dt, template=tpl)
-        t0 = time.perf_counter()
-        sim.run(steps=deposit)
-        warm = time.perf_counter() - t0
-        t0 = time.perf_counter()
+        sim.local_damping = 0.5  # settles fast; the timed phase runs undamped
+        e_ref = abs(sim.potential_energy())
+        done = sim.run(steps=max_deposit,
+                       until=lambda s, e=e_ref: s.kinetic_energy() < 1e-6 * e,
+                       check_every=2000)
+        sim.local_damping = 0.0
+        # CPU time of this process: the machine is shared, wall time would count the others
+        t0 = time.process_time()
         sim.run(steps=args.steps)
-        wall = time.perf_counter() - t0
+        wall = time.process_time() - t0
         contacts = len(sim.snapshot().contact_i) / args.grains
         per_step = wall / args.steps
         base = base or per_step
         label = "balls" if kind == "balls" else f"{n}-disk clumps"
         iou = "" if kind == "balls" else f"{ious[n]:.3f}"
-        print(f"{label:<14} {iou:>6} {sim.n_balls:>8d} {crit[(kind, n)]:>10.3e} {warm:>9.2f} "
+        print(f"{label:<14} {iou:>6} {sim.n_balls:>8d} {crit[(kind, n)]:>10.3e} {done:>9d} "
               f"{contacts:>8.2f} "
               f"{per_step:>10.3e} {per_step / args.grains * 1e6:>14.3f} "
               f"{per_step / sim.n_balls * 1e6:>13.3f} {per_step / base:>8.2f}")

@@ -92,6 +92,11 @@ def select_representatives(roundness, sphericity, k: int, seed: int = 0):
 
     pts = np.c_[np.asarray(roundness, float), np.asarray(sphericity, float)]
     n = len(pts)
+    # A grain the photo code could not read (NaN) joins the groups at the sample's mean.
+    for j in range(2):
+        bad = ~np.isfinite(pts[:, j])
+        if bad.any():
+            pts[bad, j] = np.nanmean(pts[:, j]) if (~bad).any() else 0.5
     if k <= 0 or k >= n:
         return [(i, 1.0 / n) for i in range(n)]
     rng = np.random.default_rng(seed)

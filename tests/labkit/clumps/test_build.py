@@ -77,3 +77,24 @@ def test_outline_file_round_trips_through_json(tmp_path):
     path = write_sample_file(tmp_path / "outlines.json")
     doc = json.loads(path.read_text())
     assert {g["sample"] for g in doc["grains"]} == {"good", "bad"}
+
+
+def test_grain_few_pixels_across_is_too_small_for_many_disks():
+    from labkit.clumps.build import GrainInput, build_sample
+
+    g = grain_outline_for(0.3, 0.6)
+    area = abs(0.5 * np.sum(g.outline[:, 0] * np.roll(g.outline[:, 1], -1)
+                            - np.roll(g.outline[:, 0], -1) * g.outline[:, 1]))
+    req = np.sqrt(area / np.pi)
+    # 4 px of equivalent radius in the photo: no disk finer than 1 px = r_eq / 4
+    tiny = GrainInput(g.outline, 0.3, 0.6, image="t.png", grain=1, px_per_mm=4.0 / req)
+    with pytest.raises(InputError, match="too small for 16 disks"):
+        build_sample("tiny", [tiny], n_balls=16, curve_ns=())
+    # the same outline photographed at 100 px of equivalent radius takes 16
+    sharp = GrainInput(g.outline, 0.3, 0.6, image="t.png", grain=1, px_per_mm=100.0 / req)
+    assert build_sample("sharp", [sharp], n_balls=16, curve_ns=()).templates[0].n_balls == 16
+
+
+def test_unreadable_shape_values_do_not_break_the_selection():
+    picks = select_representatives([0.2, np.nan, 0.8, 0.81], [0.5, 0.6, np.nan, 0.9], 2)
+    assert sum(w for _, w in picks) == pytest.approx(1.0)
