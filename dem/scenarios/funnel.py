@@ -71,6 +71,7 @@ class ContactSpec:
     restitution: float = 0.5
     dt: float | None = 3.5e-6
     tangential_damping: float = 0.0
+    local_damping: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -213,6 +214,7 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
         # every step while grains fall; 0.4 x median radius rebuilds ~10x less often
         skin = 0.4 * float(np.median(radius))
     sim = dem.Simulation(contact=contact.law, gravity=(0.0, -9.81), dt=contact.dt,
+                         local_damping=contact.local_damping,
                          inertia=inertia, threads=threads, seed=seed,
                          tangential_damping=contact.tangential_damping, skin=skin)
     g_mod = contact.youngs_modulus / (2.0 * (1.0 + contact.poisson))

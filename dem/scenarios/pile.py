@@ -39,13 +39,15 @@ def peers_pour(radius, *, density: float = 2650.0, friction: float = 0.6,
                base_friction: float | None = None, contact: ContactSpec | None = None,
                geometry: PeersGeometry = PeersGeometry(),
                effects: dict | None = None, settle_ke_fraction: float = 1e-5,
-               max_time: float = 6.0, check_interval: float = 0.01, inertia: str = "disk",
+               max_time: float = 6.0, check_interval: float = 0.01, inertia: str = "sphere",
                skin: float | None = None,
                seed: int = 0, threads: int = 1, keep_snapshot: bool = True) -> PourResult:
     """Pour plain disks of the given radii (m) as the peers' LAMMPS script does.
 
-    ``inertia="disk"`` by default because LAMMPS integrates the disks with
-    ``fix nve/sphere disc`` (I = m r^2 / 2).
+    ``inertia="sphere"``: LAMMPS gives the disks sphere masses (4/3 pi r^3 rho, atom_style
+    sphere); it integrates them with ``fix nve/sphere disc`` (I = m r^2 / 2) where ours uses
+    I = 2/5 m r^2 (the engine's "disk" mode would give unit-thickness disk masses instead,
+    1,700 times heavier at these sizes, so it is not the same pour).
     """
     import dem
 
@@ -60,6 +62,7 @@ def peers_pour(radius, *, density: float = 2650.0, friction: float = 0.6,
         # every step while grains fall; 0.4 x median radius rebuilds ~10x less often
         skin = 0.4 * float(np.median(radius))
     sim = dem.Simulation(contact=contact.law, gravity=(0.0, -9.81), dt=contact.dt,
+                         local_damping=contact.local_damping,
                          inertia=inertia, threads=threads, seed=seed,
                          tangential_damping=contact.tangential_damping, skin=skin)
     g_mod = contact.youngs_modulus / (2.0 * (1.0 + contact.poisson))

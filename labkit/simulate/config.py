@@ -8,16 +8,23 @@ and the diagnosis workflow address parameters only through these names.
 Presets
 -------
 ``quick``
-    200 grains, Hertz contacts with Young's modulus 5e6 Pa (half the paper's), restitution
-    0.3, time step 1e-5 s (about 0.3 of the engine's critical step for the smallest clump
-    member), a 40 mm drop (impact at about 0.9 m/s instead of 2 m/s, so peak overlaps stay
-    below 0.3 of a radius at this stiffness), a 0.03 s fill, settling at KE < 1e-3 of the
-    potential energy released. For demos, tests and the many runs of a diagnosis: angles
-    follow the trends, not the paper values (a 200-grain pile is only a few grains high).
+    200 grains, Hertz contacts with Young's modulus 2e6 Pa (a fifth of the paper's),
+    restitution 0.3, time step 6e-6 s (0.3 of the engine's critical step, 2e-5 s, for the
+    smallest clump member; 1e-5 s went unstable), a 40 mm drop (impact at about 0.9 m/s
+    instead of 2 m/s, so peak overlaps stay below 0.3 of a radius at this stiffness), a
+    0.03 s fill, settling at KE < 1e-3 of the potential energy released, and PFC local
+    damping 0.2 (PFC2D's default is 0.7): without it the first grains of so small a pour
+    spread into a carpet a few grains thick (3 deg at friction 0.3 and 0.9, 200 or 400
+    grains); with it 23 deg at friction 0.3 and 27 deg at 0.9 (Sile, seed 0). For demos,
+    tests and the many runs of a diagnosis: angles follow the trends, not the paper values
+    (a 200-grain pile is only about 8 mm high). Cost: about 40,000 steps of 800 disks, 5-15 s
+    of wall time a run on the shared 2-core machine (the 2 s target is not reached; the
+    engine does about 3-5e6 disk-steps per second here).
 ``paper``
     The thesis's counts (2,000 grains uniform, 1,251 well graded, Section 7.4) and the contact
     stiffness of the LAMMPS reference pour (Hertz, E = 1e7 Pa, nu = 0.3, restitution 0.5,
-    dt = 3.5e-6 s; ``../shared/peers/README.md``).
+    dt = 3.5e-6 s; ``../shared/peers/README.md``), a 200 mm drop, no local damping (set
+    ``contact.local_damping=0.7`` to mimic PFC2D's default).
 """
 
 from __future__ import annotations
@@ -67,6 +74,9 @@ class ContactParams:
         Normal coefficient of restitution (0 < e <= 1).
     time_step_s : float
         Integration time step, s (0: the engine's stable estimate).
+    local_damping : float
+        PFC local (non-viscous) damping coefficient alpha in [0, 1); PFC2D's default is 0.7
+        and damps free fall too, so 0 (off) unless reproducing PFC2D.
     """
 
     model: str = "hertz"
@@ -74,6 +84,7 @@ class ContactParams:
     poisson: float = 0.3
     restitution: float = 0.5
     time_step_s: float = 3.5e-6
+    local_damping: float = 0.0
 
     def __post_init__(self):
         if self.model not in ("hertz", "linear"):
@@ -86,6 +97,9 @@ class ContactParams:
         if not 0.0 < float(self.restitution) <= 1.0:
             raise InputError(f"contact.restitution must be in (0, 1], got {self.restitution}",
                              field="contact.restitution")
+        if not 0.0 <= float(self.local_damping) < 1.0:
+            raise InputError("contact.local_damping must be in [0, 1)",
+                             field="contact.local_damping")
         if float(self.time_step_s) < 0:
             raise InputError("contact.time_step_s must be >= 0", field="contact.time_step_s")
 
@@ -94,8 +108,8 @@ class ContactParams:
 PRESETS = {
     "quick": {
         "count_uniform": 200, "count_well": 200,
-        "contact": ContactParams(model="hertz", youngs_modulus_pa=5.0e6, poisson=0.3,
-                                 restitution=0.3, time_step_s=1.0e-5),
+        "contact": ContactParams(model="hertz", youngs_modulus_pa=2.0e6, poisson=0.3,
+                                 restitution=0.3, time_step_s=6.0e-6, local_damping=0.2),
         "settle_ke_fraction": 1.0e-3, "max_simulated_s": 4.0, "drop_height_mm": 40.0,
         "fill_time_s": 0.03,
     },

@@ -83,8 +83,9 @@ class ReposeRun:
     y_m: np.ndarray | None = field(default=None, repr=False)
     r_m: np.ndarray | None = field(default=None, repr=False)
     clump: np.ndarray | None = field(default=None, repr=False)
+    on_plate: np.ndarray | None = field(default=None, repr=False)
 
-    _ARRAYS = ("x_m", "y_m", "r_m", "clump")
+    _ARRAYS = ("x_m", "y_m", "r_m", "clump", "on_plate")
 
     def to_dict(self, arrays: bool = False) -> dict:
         """JSON-ready dict (config as its dict; arrays only if asked)."""
@@ -227,7 +228,8 @@ def run_repose(config: ReposeConfig, seed: int = 0, *, keep_arrays: bool = True,
     c = cfg.contact
     spec = ContactSpec(law=c.model, youngs_modulus=c.youngs_modulus_pa, poisson=c.poisson,
                        restitution=c.restitution, dt=c.time_step_s or None,
-                       tangential_damping=1.0 if cfg.geometry == "peers" else 0.0)
+                       tangential_damping=1.0 if cfg.geometry == "peers" else 0.0,
+                       local_damping=c.local_damping)
     effects = {name: dict(params) for name, params in cfg.effects}
     try:
         if cfg.geometry == "funnel":
@@ -300,7 +302,8 @@ def run_repose(config: ReposeConfig, seed: int = 0, *, keep_arrays: bool = True,
         steps_per_s=pour.steps_per_s, ke_final_j=pour.ke_final,
         pe_released_j=pour.pe_released, code_version=version, warnings=tuple(warnings),
         log=tuple(pour.log), x_m=pour.x if keep else None, y_m=pour.y if keep else None,
-        r_m=pour.r if keep else None, clump=pour.clump if keep else None)
+        r_m=pour.r if keep else None, clump=pour.clump if keep else None,
+        on_plate=pour.on_plate if keep else None)
 
 
 def _task(payload):
@@ -424,7 +427,10 @@ def _run_pool(n_work, task, payloads, finish):
     import concurrent.futures as cf
     import multiprocessing as mp
 
-    ctx = mp.get_context("spawn")
+    # fork where there is one: scripts then need no ``if __name__ == "__main__"`` guard, and
+    # workers inherit the compiled kernels; the engine starts no threads of its own (threads=1)
+    methods = mp.get_all_start_methods()
+    ctx = mp.get_context("fork" if "fork" in methods else "spawn")
     with cf.ProcessPoolExecutor(max_workers=n_work, mp_context=ctx) as ex:
         futs = {ex.submit(task, p): i for i, p in payloads.items()}
         try:

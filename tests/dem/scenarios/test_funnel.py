@@ -1,0 +1,90 @@
+"""The funnel and peers pours on the public dem API: geometry by hand, tiny real pours."""
+
+import math
+
+import numpy as np
+import pytest
+
+from dem.scenarios import (
+    ContactSpec,
+    FunnelGeometry,
+    GrainSet,
+    PeersGeometry,
+    funnel_pour,
+    peers_pour,
+    template_bounding_radius,
+)
+from dem.scenarios.funnel import _lattice
+
+# soft enough for a large step, stiff enough for a 40 mm drop (impact ~0.9 m/s)
+SOFT = ContactSpec(youngs_modulus=2e6, restitution=0.3, dt=6e-6)
+
+
+def test_funnel_half_width_follows_test_setup():
+    g = FunnelGeometry()
+    # tip: 9 mm wide from 200 to 235 mm; cone to 100 mm at 295 mm; hopper above
+    assert g.half_width_at(0.210) == pytest.approx(4.5e-3)
+    # halfway up the 60 mm cone: (9 + 100) / 2 / 2 = 27.25 mm
+    assert g.half_width_at(0.265) == pytest.approx(27.25e-3)
+    assert g.half_width_at(0.400) == pytest.approx(50e-3)
+
+
+def test_lattice_points_lie_inside_the_funnel():
+    g = FunnelGeometry()
+    spacing = 2.0e-3
+    p = _lattice(g, 500, spacing, np.random.default_rng(0), g.drop_height)
+    assert len(p) == 500
+    for x, y in p:
+        assert abs(x) + 0.5 * spacing <= g.half_width_at(y - 0.5 * spacing) + 1e-12
+    # distinct cells: no two points closer than the spacing
+    d = np.hypot(*(p[:, None, :] - p[None, :, :]).transpose(2, 0, 1))
+    assert d[np.triu_indices(len(p), 1)].min() >= spacing * 0.999
+
+
+def test_template_bounding_radius():
+    # disks at (+-1, 0) of radius 0.5 -> 1.5
+    assert template_bounding_radius([[1, 0, 0.5], [-1, 0, 0.5]]) == 1.5
+
+
+def _two_ball_template():
+    # two equal balls one radius apart, unit area: area = 2 pi r^2 - lens
+    r = 1.0
+    lens = 2 * r * r * math.acos(0.5) - 0.5 * math.sqrt(4 * r * r - 1)
+    s = 1 / math.sqrt(2 * math.pi - lens)
+    return np.array([[-0.5 * s, 0, s], [0.5 * s, 0, s]])
+
+
+def test_funnel_pour_accounts_for_every_grain_and_settles():
+    rng = np.random.default_rng(1)
+    n = 40
+    grains = GrainSet(radius=rng.uniform(0.21e-3, 0.595e-3, n),
+                      template=np.zeros(n, dtype=int), templates=(_two_ball_template(),),
+                      density=2630.0)
+    res = funnel_pour(grains, friction=0.6, base_friction=0.4, contact=SOFT,
+                      geometry=FunnelGeometry(drop_height=0.04), settle_ke_fraction=1e-3,
+                      max_time=2.0, fill_time_max=0.03, seed=2)
+    assert res.n_grains == n and res.n_disks == 2 * n
+    assert res.settled and not res.jammed and res.left_in_funnel == 0
+    # the stop criterion held: KE < 1e-3 of the potential energy released
+    assert res.ke_final < 1e-3 * res.pe_released
+    # every disk is on the plate or lost off its ends
+    assert np.all(res.on_plate | (res.y < 0))
+    assert res.lost + len(set(res.clump[res.on_plate])) == n
+    # PE released is at least the fall of the grains' mass from the tip to the plate:
+    # each grain (sphere-equivalent mass) drops >= 40 mm - bounding height of the fill
+    assert res.pe_released > 0 and res.simulated_s > res.fill_s
+    assert np.all(np.abs(res.x[res.on_plate]) <= 0.2)
+
+
+def test_peers_pour_inserts_in_batches_and_settles():
+    rng = np.random.default_rng(0)
+    r = rng.uniform(0.42e-3, 1.19e-3, 60)
+    res = peers_pour(r, friction=0.6, contact=ContactSpec(youngs_modulus=2e6, restitution=0.3,
+                                                          dt=6e-6, tangential_damping=1.0),
+                     geometry=PeersGeometry(region_bottom=0.03, region_top=0.08, insert_speed=0.5),
+                     effects={"rolling_resistance": {"mu_r": 0.1}},
+                     settle_ke_fraction=1e-3, max_time=2.0)
+    assert res.n_disks == 60 and res.settled
+    # batches of 27 every 23.6 ms: the last (third) batch goes in at >= 2 x 23.6 ms
+    assert res.pour_s >= 2 * 6752 * 3.5e-6
+    assert res.ke_final < 1e-3 * res.pe_released

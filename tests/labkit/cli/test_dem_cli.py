@@ -1,0 +1,58 @@
+"""``labkit dem repose`` and ``labkit dem sweep`` on tiny real pours."""
+
+import json
+
+import pandas as pd
+import pytest
+
+from labkit.cli import main
+
+
+def test_dem_repose_json_files_and_resume(tmp_path, capsys):
+    out = tmp_path / "r"
+    argv = ["dem", "repose", "--sand", "Sile", "--grading", "uniform", "--friction", "0.6",
+            "--particles", "40", "--seeds", "2", "--workers", "1", "--out", str(out),
+            "--json"]
+    assert main(argv) == 0
+    doc = json.loads(capsys.readouterr().out)
+    for key in ("mean_deg", "left_deg", "right_deg", "spread_deg", "seeds", "particles",
+                "wall_s"):
+        assert key in doc
+    assert doc["seeds"] == 2 and doc["cached"] == [False, False]
+    assert doc["mean_deg"] == pytest.approx(
+        sum(r["mean_deg"] for r in doc["runs"]) / 2)
+    assert (out / "pile_seed0.png").exists() and (out / "vtk" / "pile_seed1.vtu").exists()
+    assert (out / "runs.sqlite").exists() and len(pd.read_csv(out / "runs.csv")) == 2
+    # the same command again comes from the store
+    assert main(argv) == 0
+    assert json.loads(capsys.readouterr().out)["cached"] == [True, True]
+
+
+def test_dem_repose_human_output_and_set_option(tmp_path, capsys):
+    argv = ["dem", "repose", "--particles", "40", "--seeds", "1", "--workers", "1",
+            "--set", "effects.rolling_resistance.mu_r=0.1", "--out", str(tmp_path)]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "angle of repose" in text and "rolling_resistance.mu_r=0.1" in text
+
+
+def test_dem_bad_parameter_name_is_exit_2(tmp_path, capsys):
+    argv = ["dem", "repose", "--set", "frictoin=0.5", "--out", str(tmp_path)]
+    assert main(argv) == 2
+    assert "frictoin" in capsys.readouterr().err
+
+
+def test_dem_sweep_writes_table_7_2_form(tmp_path, capsys):
+    out = tmp_path / "s"
+    argv = ["dem", "sweep", "--sands", "Sile", "Meric", "--frictions", "0.5", "0.9",
+            "--particles", "40", "--seeds", "1", "--workers", "2", "--out", str(out), "--json"]
+    assert main(argv) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["runs"] == 4 and doc["computed"] == 4
+    t = pd.read_csv(out / "table_7_2_uniform.csv")
+    assert list(t["friction"].astype(str)) == ["0.5", "0.9", "experimental"]
+    # PFC2D Table 7.2 beside ours: Meric 30.5 at 0.5, 38 at 0.9; lab 36
+    assert list(t["Meric_pfc2d_deg"]) == [30.5, 38.0, 36.0]
+    diff = t.loc[0, "Meric_ours_deg"] - t.loc[0, "Meric_pfc2d_deg"]
+    assert t.loc[0, "Meric_diff_deg"] == pytest.approx(diff, abs=0.051)
+    assert (out / "fig_7_9_uniform.png").exists()
