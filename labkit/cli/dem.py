@@ -49,7 +49,7 @@ def add_model_options(p, *, sand_many: bool = False) -> None:
     p.add_argument("--size-convention", choices=["diameter", "radius"], default=None,
                    help="sieve opening = grain diameter (default) or radius (the thesis)")
     p.add_argument("--preset", choices=["quick", "paper"], default=None,
-                   help="quick: 200 grains, soft contacts, 40 mm drop, ~seconds a run "
+                   help="quick: 200 grains, soft contacts, 20 mm drop, ~seconds a run "
                         "(default); paper: thesis counts (2000/1251), 200 mm drop")
     p.add_argument("--particles", type=int, default=None,
                    help="number of grains (overrides the preset)")

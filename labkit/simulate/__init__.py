@@ -33,7 +33,7 @@ Public API
 
 Presets
 -------
-``quick`` (default): 200 grains, Hertz E = 2e6 Pa, restitution 0.3, dt = 6e-6 s, 40 mm drop,
+``quick`` (default): 200 grains, Hertz E = 2e6 Pa, restitution 0.3, dt = 6e-6 s, 20 mm drop,
 local damping 0.2,
 settle at KE < 1e-3 of the potential energy released (max 4 s simulated): for tests, demos
 and diagnosis (see :mod:`labkit.simulate.config` for the reasons and the measured cost).

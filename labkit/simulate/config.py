@@ -10,16 +10,16 @@ Presets
 ``quick``
     200 grains, Hertz contacts with Young's modulus 2e6 Pa (a fifth of the paper's),
     restitution 0.3, time step 6e-6 s (0.3 of the engine's critical step, 2e-5 s, for the
-    smallest clump member; 1e-5 s went unstable), a 40 mm drop (impact at about 0.9 m/s
+    smallest clump member; 1e-5 s went unstable), a 20 mm drop (impact at about 0.7 m/s
     instead of 2 m/s, so peak overlaps stay below 0.3 of a radius at this stiffness), a
     0.03 s fill, settling at KE < 1e-3 of the potential energy released, and PFC local
     damping 0.2 (PFC2D's default is 0.7): without it the first grains of so small a pour
     spread into a carpet a few grains thick (3 deg at friction 0.3 and 0.9, 200 or 400
-    grains); with it 23 deg at friction 0.3 and 27 deg at 0.9 (Sile, seed 0). For demos,
+    grains); with it 26 deg at friction 0.3 and 33 deg at 0.9 (Sile, seed 0). For demos,
     tests and the many runs of a diagnosis: angles follow the trends, not the paper values
-    (a 200-grain pile is only about 8 mm high). Cost: about 40,000 steps of 800 disks, 5-15 s
+    (a 200-grain pile is only about 8 mm high). Cost: about 40,000 steps of 800 disks, 4-5 s
     of wall time a run on the shared 2-core machine (the 2 s target is not reached; the
-    engine does about 3-5e6 disk-steps per second here).
+    engine does about 3-7e6 disk-steps per second here).
 ``paper``
     The thesis's counts (2,000 grains uniform, 1,251 well graded, Section 7.4) and the contact
     stiffness of the LAMMPS reference pour (Hertz, E = 1e7 Pa, nu = 0.3, restitution 0.5,
@@ -110,7 +110,7 @@ PRESETS = {
         "count_uniform": 200, "count_well": 200,
         "contact": ContactParams(model="hertz", youngs_modulus_pa=2.0e6, poisson=0.3,
                                  restitution=0.3, time_step_s=6.0e-6, local_damping=0.2),
-        "settle_ke_fraction": 1.0e-3, "max_simulated_s": 4.0, "drop_height_mm": 40.0,
+        "settle_ke_fraction": 1.0e-3, "max_simulated_s": 4.0, "drop_height_mm": 20.0,
         "fill_time_s": 0.03,
     },
     "paper": {
@@ -181,7 +181,7 @@ class ReposeConfig:
         Extra physical effects of the engine by name (e.g. rolling_resistance, cohesion).
     drop_height_mm : float, optional
         Funnel tip above the base plate (200 mm in the lab; the paper preset's value; the
-        quick preset drops from 40 mm so that soft contacts survive the impact).
+        quick preset drops from 20 mm so that soft contacts survive the impact).
     particle_count : int, optional
         Number of grains; default from the preset and grading, or from ``sample_mass_g``.
     sample_mass_g : float, optional

@@ -17,7 +17,7 @@ from labkit.simulate import ReposeConfig, RunStore, run_many, run_repose, summar
 from labkit.simulate.store import run_key
 
 ROOT = Path(__file__).resolve().parents[3]
-# 40 Sile clumps from a 40 mm drop: about a second a run once the kernels are compiled
+# 40 Sile clumps from the quick preset's 20 mm drop: about a second a run once compiled
 TINY = ReposeConfig(sand="Sile", friction=0.6, particle_count=40)
 
 

@@ -1,0 +1,113 @@
+"""Wall time of the thesis Table 7.2 sweep: 5 sands x 5 frictions, paper preset (2,000 four-ball
+clumps, 200 mm drop), one seed.
+
+``--mode estimate`` (default) measures the engine's throughput on one paper-size pour for a short
+stretch of simulated time (fill + the first part of the pour, where all 8,000 disks are in
+the simulation) and projects the sweep from it: steps per run = simulated time per run / dt,
+with the simulated time per run taken from ``--sim-per-run`` (default: measured on the quick
+preset's pours, scaled; see below) -- state the projection, not a measurement.
+``--mode full`` runs the whole sweep through ``labkit.simulate.run_sweep`` (resumable) and
+reports the measured wall time, steps per second, simulated seconds and time to settle.
+
+Run::
+
+    python benchmarks/repose_sweep_table72.py                    # estimate, ~2-4 min
+    python benchmarks/repose_sweep_table72.py --mode full --workers 2 --out out/table72
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from labkit.simulate import SANDS, ReposeConfig, grid  # noqa: E402
+
+FRICTIONS = [0.5, 0.6, 0.7, 0.8, 0.9]
+
+
+def estimate(args):
+    from dem.scenarios import ContactSpec, FunnelGeometry, funnel_pour
+    from labkit.simulate.runner import pour_grains
+
+    cfg = ReposeConfig(sand="Sile", friction=0.5, preset="paper").resolved()
+    grains = pour_grains(cfg, 0)
+    c = cfg.contact
+    spec = ContactSpec(law=c.model, youngs_modulus=c.youngs_modulus_pa, poisson=c.poisson,
+                       restitution=c.restitution, dt=c.time_step_s)
+    t0 = time.perf_counter()
+    res = funnel_pour(grains, friction=0.5, base_friction=0.5, contact=spec,
+                      geometry=FunnelGeometry(), settle_ke_fraction=cfg.settle_ke_fraction,
+                      max_time=args.probe_s, fill_time_max=args.probe_s, seed=0)
+    wall = time.perf_counter() - t0
+    sps = res.steps / wall
+    disk_sps = sps * res.n_disks
+    steps_per_run = args.sim_per_run / res.dt
+    run_s = steps_per_run / sps
+    n_runs = len(SANDS) * len(FRICTIONS)
+    sweep_s = n_runs * run_s / args.workers
+    doc = {"mode": "estimate", "disks": res.n_disks, "grains": res.n_grains, "dt_s": res.dt,
+           "probe_steps": res.steps, "probe_simulated_s": res.simulated_s,
+           "probe_wall_s": wall, "steps_per_s": sps, "disk_steps_per_s": disk_sps,
+           "assumed_simulated_s_per_run": args.sim_per_run,
+           "projected_run_wall_s": run_s, "runs": n_runs, "workers": args.workers,
+           "projected_sweep_wall_s": sweep_s}
+    print(f"probe: {res.n_grains} grains = {res.n_disks} disks, dt {res.dt:.2e} s, "
+          f"{res.steps} steps ({res.simulated_s:.3f} s simulated) in {wall:.1f} s: "
+          f"{sps:.0f} steps/s = {disk_sps:.2e} disk-steps/s")
+    print(f"assumed {args.sim_per_run:.1f} s simulated per pour (fill, 200 mm fall, pour of 2000 "
+          f"grains through the 9 mm tip, settle) = {steps_per_run:.3g} steps -> "
+          f"{run_s / 60:.0f} min per run; {n_runs} runs on {args.workers} cores -> "
+          f"{sweep_s / 3600:.1f} h (goal 0.5 h)")
+    return doc
+
+
+def full(args):
+    from labkit.simulate import run_sweep
+
+    cfgs = grid(ReposeConfig(preset="paper"), sands=SANDS, gradings=["uniform"],
+                frictions=FRICTIONS)
+    t0 = time.perf_counter()
+    runs, summary, paths = run_sweep(cfgs, 1, args.out, workers=args.workers)
+    wall = time.perf_counter() - t0
+    steps = np.array([r.steps for r in runs])
+    doc = {"mode": "full", "runs": len(runs), "wall_s": wall,
+           "run_wall_s": [r.wall_s for r in runs],
+           "steps_per_s_mean": float(np.mean([r.steps_per_s for r in runs])),
+           "simulated_s_mean": float(np.mean([r.simulated_s for r in runs])),
+           "settle_s_mean": float(np.mean([r.settle_s for r in runs])),
+           "steps_mean": float(steps.mean()), "paths": {k: str(v) for k, v in paths.items()}}
+    print(f"{len(runs)} runs in {wall / 60:.1f} min on {args.workers} workers; "
+          f"{doc['steps_per_s_mean']:.0f} steps/s, {doc['simulated_s_mean']:.2f} s simulated, "
+          f"settle {doc['settle_s_mean']:.2f} s per run")
+    return doc
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--mode", choices=["estimate", "full"], default="estimate")
+    ap.add_argument("--workers", type=int, default=2, help="cores used (default 2)")
+    ap.add_argument("--probe-s", type=float, default=0.01,
+                    help="simulated seconds of fill and of pour in the probe (default 0.01)")
+    ap.add_argument("--sim-per-run", type=float, default=2.5,
+                    help="simulated seconds a paper pour needs (default 2.5: LAMMPS's "
+                         "2,000-disk pour takes 2.5-2.8 s)")
+    ap.add_argument("--out", default="out/bench_table72", help="output folder")
+    args = ap.parse_args(argv)
+    doc = estimate(args) if args.mode == "estimate" else full(args)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"table72_{args.mode}.json").write_text(json.dumps(doc, indent=2))
+    print(f"rerun: python benchmarks/repose_sweep_table72.py --mode {args.mode} "
+          f"--workers {args.workers}")
+
+
+if __name__ == "__main__":
+    main()
