@@ -19,14 +19,14 @@ import math
 import numpy as np
 from numba import njit, prange
 from dem.neighbours import build_pairs, build_wall_pairs, segment_point
-from dem.contact_laws import sign
+from dem.integration import integrate_clumps, integrate_free, move_walls
 from dem.contact_laws import {law} as normal_law
 {imports}
 
 {prange_line}
 
 
-@njit(cache=True, parallel={parallel}, error_model="numpy")
+@njit(cache={cache}, parallel={parallel}, error_model="numpy")
 def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
               x, y, vx, vy, w, th, r, inv_m, inv_I, mb, mat, clump, m_el, I_el,
               xref, yref, fx, fy, mz,
@@ -215,95 +215,21 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
                 status[3] = chunk_bad[c, 2]
                 status[4] = chunk_bad[c, 3]
                 return pi, pj, ph, qi, qw, qh, done, rebuilds
-        # ---- per-ball effects and the law of motion (eqs. 6.19-6.20) for free balls
-        for c in prange(C):
-            lo = (n * c) // C
-            hi = (n * (c + 1)) // C
-            dmax = 0.0
-            for i in range(lo, hi):
-                fxi = fx[0, i]
-                fyi = fy[0, i]
-                mzi = mz[0, i]
-                for b in range(1, C):
-                    fxi += fx[b, i]
-                    fyi += fy[b, i]
-                    mzi += mz[b, i]
+        # ---- per-ball effects (composed at build time)
 {body_effects}
-                if clump[i] >= 0:
-                    fx[0, i] = fxi
-                    fy[0, i] = fyi
-                    mz[0, i] = mzi
-                    continue
-                if alpha > 0.0:
-                    fgx = fxi + gx / inv_m[i]
-                    fgy = fyi + gy / inv_m[i]
-                    fxi -= alpha * abs(fgx) * sign(vx[i])
-                    fyi -= alpha * abs(fgy) * sign(vy[i])
-                    mzi -= alpha * abs(mzi) * sign(w[i])
-                vx[i] += (fxi * inv_m[i] + gx) * dt
-                vy[i] += (fyi * inv_m[i] + gy) * dt
-                w[i] += mzi * inv_I[i] * dt
-                x[i] += vx[i] * dt
-                y[i] += vy[i] * dt
-                th[i] += w[i] * dt
-                ddx = x[i] - xref[i]
-                ddy = y[i] - yref[i]
-                dd = ddx * ddx + ddy * ddy
-                if dd > dmax or dd != dd:
-                    dmax = dd if dd == dd else np.inf
-            chunk_max[c] = dmax
-        # ---- rigid clumps: sum member forces and moments about the centroid
+        # ---- law of motion (eqs. 6.19-6.20): free balls per chunk, then clumps, then walls
+        for c in prange(C):
+            chunk_max[c] = integrate_free(fx, fy, mz, x, y, vx, vy, w, th, inv_m, inv_I,
+                                          clump, xref, yref, gx, gy, alpha, dt,
+                                          (n * c) // C, (n * (c + 1)) // C)
         dmaxc = 0.0
-        for k in range(nc):
-            fxc = 0.0
-            fyc = 0.0
-            mzc = 0.0
-            for q in range(c_start[k], c_start[k] + c_count[k]):
-                i = c_members[q]
-                fxc += fx[0, i]
-                fyc += fy[0, i]
-                mzc += mz[0, i] + (x[i] - cx[k]) * fy[0, i] - (y[i] - cy[k]) * fx[0, i]
-            if alpha > 0.0:
-                fgx = fxc + gx / c_inv_m[k]
-                fgy = fyc + gy / c_inv_m[k]
-                fxc -= alpha * abs(fgx) * sign(cvx[k])
-                fyc -= alpha * abs(fgy) * sign(cvy[k])
-                mzc -= alpha * abs(mzc) * sign(cw[k])
-            cvx[k] += (fxc * c_inv_m[k] + gx) * dt
-            cvy[k] += (fyc * c_inv_m[k] + gy) * dt
-            cw[k] += mzc * c_inv_I[k] * dt
-            cx[k] += cvx[k] * dt
-            cy[k] += cvy[k] * dt
-            cth[k] += cw[k] * dt
-            cs_ = math.cos(cth[k])
-            sn_ = math.sin(cth[k])
-            for q in range(c_start[k], c_start[k] + c_count[k]):
-                i = c_members[q]
-                ox = cs_ * dx0[i] - sn_ * dy0[i]
-                oy = sn_ * dx0[i] + cs_ * dy0[i]
-                x[i] = cx[k] + ox
-                y[i] = cy[k] + oy
-                vx[i] = cvx[k] - cw[k] * oy
-                vy[i] = cvy[k] + cw[k] * ox
-                w[i] = cw[k]
-                th[i] = cth[k]
-                ddx = x[i] - xref[i]
-                ddy = y[i] - yref[i]
-                dd = ddx * ddx + ddy * ddy
-                if dd > dmaxc or dd != dd:
-                    dmaxc = dd if dd == dd else np.inf
-        # ---- walls move with their prescribed velocity
+        if nc > 0:
+            dmaxc = integrate_clumps(fx, fy, mz, x, y, vx, vy, w, th, xref, yref, cx, cy,
+                                     cvx, cvy, cw, cth, c_inv_m, c_inv_I, c_start, c_count,
+                                     c_members, dx0, dy0, gx, gy, alpha, dt)
         wmax = 0.0
-        for k in range(nw):
-            if wact[k] == 0:
-                continue
-            wax[k] += wvx[k] * dt
-            way[k] += wvy[k] * dt
-            wbx[k] += wvx[k] * dt
-            wby[k] += wvy[k] * dt
-            wdisp[k] += math.sqrt(wvx[k] * wvx[k] + wvy[k] * wvy[k]) * dt
-            if wdisp[k] > wmax:
-                wmax = wdisp[k]
+        if nw > 0:
+            wmax = move_walls(wax, way, wbx, wby, wvx, wvy, wact, wdisp, dt)
         for c in range(C):
             if chunk_max[c] > dmaxc:
                 dmaxc = chunk_max[c]
@@ -352,7 +278,8 @@ def compose(law, effects, threads):
     ----------
     law : {"hertz", "linear"}
     effects : list of ``(spec, hist_base)`` for the enabled kernel effects, in order; ``spec``
-        is a :class:`dem.effects.EffectSpec`.
+        has ``kind`` ("contact" or "body"), ``kernel`` (the Numba function) and
+        ``kernel_path`` ("module:function", part of the cache key).
     threads : int
         1 gives a serial kernel; more gives a ``parallel=True`` kernel with that many chunks.
     """
@@ -361,10 +288,18 @@ def compose(law, effects, threads):
     pair_lines = []
     wall_lines = []
     body_lines = []
+    inject = {}
+    cacheable = True
     for k, (spec, base) in enumerate(effects):
-        mod, fn = spec.kernel.split(":")
         alias = f"eff{k}"
-        imports.append(f"from {mod} import {fn} as {alias}")
+        # injected into the module namespace (the defining module need not be importable by
+        # name, e.g. a test file under pytest's importlib mode); named here for the cache key
+        imports.append(f"# {alias} = {spec.kernel_path}")
+        inject[alias] = spec.kernel
+        mod = spec.kernel_path.split(":")[0]
+        if sys.modules.get(mod) is None:
+            # Numba's cache pickles callees by module name: only cache importable ones
+            cacheable = False
         eff_args.append(f"p{k}")
         if spec.kind == "contact":
             call = (f"d0, d1, d2, d3 = {alias}(p{k}, {{h}}, k, {base}, ov, nx, ny, vn, vt, "
@@ -379,7 +314,7 @@ def compose(law, effects, threads):
             body_lines += [
                 f"b0, b1, b2 = {alias}(p{k}, i, x[i], y[i], vx[i], vy[i], w[i], r[i], m_el[i], "
                 "I_el[i], dt)",
-                "fxi += b0", "fyi += b1", "mzi += b2",
+                "fx[0, i] += b0", "fy[0, i] += b1", "mz[0, i] += b2",
             ]
     parallel = threads > 1
     src = _TEMPLATE.format(
@@ -388,10 +323,12 @@ def compose(law, effects, threads):
         imports="\n".join(imports),
         prange_line="" if parallel else "prange = range  # noqa: F811",
         parallel=parallel,
+        cache=cacheable,
         eff_args="".join(", " + a for a in eff_args),
         pair_effects=_indent(pair_lines, 16) if pair_lines else "",
         wall_effects=_indent(wall_lines, 16) if wall_lines else "",
-        body_effects=_indent(body_lines, 16) if body_lines else "",
+        body_effects=(_indent(["for i in range(n):"], 8) + "\n" + _indent(body_lines, 12))
+        if body_lines else "",
     )
     key = hashlib.sha1(src.encode()).hexdigest()[:16]
     if key in _LOADED:
@@ -406,6 +343,7 @@ def compose(law, effects, threads):
         os.replace(tmp, path)
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
+    module.__dict__.update(inject)
     sys.modules[name] = module
     spec.loader.exec_module(module)
     _LOADED[key] = module.run_block

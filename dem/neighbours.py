@@ -122,7 +122,7 @@ def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
     return pi, pj, ph
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def segment_point(px, py, ax, ay, bx, by):
     """Parameter t of the projection of p on segment a-b (unclamped) and |b-a|^2."""
     ex = bx - ax

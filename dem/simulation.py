@@ -475,7 +475,7 @@ class Simulation:
         base = _CORE_HIST
         for e in self._effects:
             if e.kind in ("contact", "body"):
-                kern_eff.append((_Spec(e.kind, e.kernel_path), base))
+                kern_eff.append((_Spec(e.kind, e.kernel, e.kernel_path), base))
                 if e.kind == "contact":
                     base += e.n_history
         self._kernel = _codegen.compose(self.contact, kern_eff, self.threads)
@@ -832,6 +832,7 @@ class Simulation:
 
 
 class _Spec:
-    def __init__(self, kind, kernel):
+    def __init__(self, kind, kernel, kernel_path):
         self.kind = kind
         self.kernel = kernel
+        self.kernel_path = kernel_path

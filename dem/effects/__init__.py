@@ -90,8 +90,9 @@ def get_effect(name):
 def available_effects():
     """``{name: doc}`` of every registered effect.
 
-    >>> sorted(available_effects())
-    ['air_drag', 'base_plate_friction', 'cohesion', 'rolling_resistance']
+    >>> {"air_drag", "base_plate_friction", "cohesion", "rolling_resistance"} <= set(
+    ...     available_effects())
+    True
     """
     return {k: v.doc for k, v in sorted(_REGISTRY.items())}
 

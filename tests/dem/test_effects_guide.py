@@ -7,7 +7,7 @@ from numba import njit
 import dem
 
 
-@njit(cache=True)
+@njit  # no cache=True here: a test module is not importable by name (pytest importlib mode)
 def push_body(p, i, x, y, vx, vy, w, r, m, I, dt):
     return p[0], p[1], 0.0
 
