@@ -16,6 +16,8 @@ __all__ = ["Baseline", "find_baseline", "MAX_TILT_DEG", "MIN_EDGE_COLUMNS"]
 MAX_TILT_DEG = 6.0
 #: Fraction of the sampled columns that must lie on the plate edge line.
 MIN_EDGE_COLUMNS = 0.4
+#: Line hypotheses tried by the RANSAC search for the plate edge.
+RANSAC_TRIALS = 3000
 
 
 @dataclass(frozen=True)
@@ -117,25 +119,34 @@ def find_baseline(lum, *, source: str = "image", step: int = 4, seed: int = 0) -
         raise InputError("no plate edge found (no bright-below edge); give base_row in the "
                          "manifest", file=source, field="base_row")
     rng = np.random.default_rng(seed)
-    best, best_n = None, -1
     max_slope = math.tan(math.radians(MAX_TILT_DEG))
-    for _ in range(300):
-        i, j = rng.integers(0, cc.size, 2)
-        if cc[i] == cc[j]:
-            continue
-        b = (rr[j] - rr[i]) / (cc[j] - cc[i])
-        if abs(b) > max_slope:
-            continue
-        a = rr[i] - b * cc[i]
-        inl = np.abs(rr - (a + b * cc)) <= 1.5
-        n = np.unique(cc[inl]).size
-        if n > best_n:
-            best, best_n = (a, b), n
-            # least squares through this line's inliers, so the refinement starts on it
-            if inl.sum() >= 2:
-                bb, aa = np.polyfit(cc[inl], rr[inl], 1)
-                if abs(bb) <= max_slope:
-                    best = (aa, bb)
+    # RANSAC: one point from each half of the width (the plate spans both), vectorised in
+    # chunks; with 8 candidates per column a pair is on the edge 1 time in 64, so 3000
+    # trials miss it with probability exp(-47)
+    left, right = np.flatnonzero(cc < W / 2), np.flatnonzero(cc >= W / 2)
+    best, best_n = None, -1
+    if left.size and right.size:
+        for _ in range(6):
+            i = left[rng.integers(0, left.size, RANSAC_TRIALS // 6)]
+            j = right[rng.integers(0, right.size, RANSAC_TRIALS // 6)]
+            b = (rr[j] - rr[i]) / (cc[j] - cc[i])
+            ok_b = np.abs(b) <= max_slope
+            i, b = i[ok_b], b[ok_b]
+            if b.size == 0:
+                continue
+            a = rr[i] - b * cc[i]
+            n = (np.abs(rr[None, :] - (a[:, None] + b[:, None] * cc[None, :])) <= 1.5).sum(1)
+            k_best = int(np.argmax(n))
+            if n[k_best] > best_n:
+                best, best_n = (float(a[k_best]), float(b[k_best])), int(n[k_best])
+    if best is not None:
+        # least squares through the best line's inliers, so the refinement starts on it
+        inl = np.abs(rr - (best[0] + best[1] * cc)) <= 1.5
+        best_n = int(np.unique(cc[inl]).size)
+        if inl.sum() >= 2:
+            bb, aa = np.polyfit(cc[inl], rr[inl], 1)
+            if abs(bb) <= max_slope:
+                best = (aa, bb)
     if best is None or best_n < MIN_EDGE_COLUMNS * cols.size:
         raise InputError(f"no plate edge found (straight edge across {best_n} of {cols.size} "
                          "sampled columns); give base_row in the manifest", file=source,

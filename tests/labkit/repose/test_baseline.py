@@ -39,3 +39,14 @@ def test_frame_roundtrip_and_levelling():
     assert v == pytest.approx(10.0 * math.cos(math.radians(2.0)), abs=1e-9)
     c, r = b.to_image(u, v)
     assert (c, r) == pytest.approx((50.0, b.row_at(50.0) - 10.0))
+
+
+def test_light_wall_barely_darker_than_the_plate():
+    # regression: benchmark seed 165, a pale wall (edge contrast ~30 levels against the
+    # plate, less than the sand texture's); an earlier 300-trial RANSAC missed the edge
+    from labkit.repose.synth import pile_photo
+
+    img, t = pile_photo(31.567, 31.877, sand="Crushed", seed=165)
+    b = find_baseline(img.astype(np.float32).mean(axis=2))
+    assert b.tilt_deg == pytest.approx(t["tilt_deg"], abs=0.05)
+    assert b.row_at(600.0) == pytest.approx(t["base_row"], abs=0.5)
