@@ -40,6 +40,10 @@ def register(subparsers) -> None:
                         "0 = every grain; default 4)")
     p.add_argument("--max-balls", type=int, default=32, metavar="N",
                    help="largest N tried with --fidelity (default 32)")
+    p.add_argument("--min-radius", type=float, default=0.15, metavar="F",
+                   help="smallest member disk radius as a fraction of the grain's equivalent "
+                        "radius sqrt(A/pi) (default 0.15; never below 1 photo pixel); small "
+                        "members shorten the DEM time step and overlap more at impact")
     p.add_argument("--roundness", type=float, metavar="R",
                    help="chart cell roundness (0.1-0.9), with --sphericity")
     p.add_argument("--sphericity", type=float, metavar="S",
@@ -99,20 +103,23 @@ def run(args) -> int:
     failures: list[str] = []
     if chart:
         results = [build_chart_cell(args.roundness, args.sphericity, n_balls=n_balls,
-                                    fidelity=args.fidelity, inertia=args.inertia)]
+                                    fidelity=args.fidelity, inertia=args.inertia,
+                                    min_radius=args.min_radius, max_balls=args.max_balls)]
     else:
         def bar(items):
             return progress(items, desc="clumps", unit="template")
 
         results, failures = build_from_outlines(
             args.shape_out, n_balls=n_balls, fidelity=args.fidelity, templates=args.templates,
-            seed=args.seed, inertia=args.inertia, max_balls=args.max_balls, progress=bar)
+            seed=args.seed, inertia=args.inertia, max_balls=args.max_balls,
+            min_radius=args.min_radius, progress=bar)
 
     figures: list[str] = []
     if results:
         generator = {"method": "greedy Euclidean-map disks + least-squares refinement",
                      "balls": n_balls, "fidelity": args.fidelity, "templates": args.templates,
-                     "seed": args.seed, "source": "chart" if chart else str(args.shape_out)}
+                     "seed": args.seed, "min_radius_req": args.min_radius,
+                     "source": "chart" if chart else str(args.shape_out)}
         write_library(lib_path, {r.sample: r.templates for r in results},
                       inertia=args.inertia, generator=generator,
                       samples={r.sample: r.meta for r in results})

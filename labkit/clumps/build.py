@@ -15,7 +15,7 @@ import numpy as np
 
 from labkit.clumps.chart import chart_outline, check_chart_target
 from labkit.clumps.fidelity import clump_fidelity
-from labkit.clumps.generate import MAX_BALLS, ClumpPacker
+from labkit.clumps.generate import MAX_BALLS, MIN_GAIN, MIN_RADIUS, ClumpPacker
 from labkit.clumps.library import ClumpTemplate, make_template
 from labkit.clumps.outline import polygon_area, validate_outline
 from labkit.errors import InputError, LabkitError
@@ -29,7 +29,7 @@ CURVE_BALLS = (1, 2, 4, 8, 16)
 #: Templates per sample by default.
 DEFAULT_TEMPLATES = 4
 #: Smallest disk radius, as a fraction of the grain's equivalent radius...
-MIN_RADIUS_REQ = 0.05
+MIN_RADIUS_REQ = MIN_RADIUS
 #: ...and never below this many pixels of the photo the outline came from (finer detail
 #: than the photo resolved is noise, so a grain a few pixels across is too small for many
 #: disks).
@@ -113,22 +113,27 @@ def select_representatives(roundness, sphericity, k: int, seed: int = 0):
 
 
 def _fit_one(g: GrainInput, name: str, n_balls, fidelity, inertia: str, curve_ns,
-             max_balls: int, where: str) -> TemplateFit:
+             max_balls: int, where: str, min_radius_req: float) -> TemplateFit:
     outline = np.asarray(g.outline, float)
-    min_radius = MIN_RADIUS_REQ
+    min_radius = min_radius_req
+    min_gain = MIN_GAIN
     if g.px_per_mm:
+        # Detail finer than the photo resolved is noise: no member below MIN_RADIUS_PX
+        # pixels, and each must cover at least one photo pixel not yet covered.
         req_px = np.sqrt(abs(polygon_area(outline)) / np.pi) * g.px_per_mm
-        min_radius = max(MIN_RADIUS_REQ, MIN_RADIUS_PX / req_px)
+        min_radius = max(min_radius_req, MIN_RADIUS_PX / req_px)
+        min_gain = max(MIN_GAIN, 1.0 / (np.pi * req_px ** 2))
     packer = ClumpPacker(outline, min_radius=min(min_radius, 0.99), max_balls=max_balls,
-                         where=where)
+                         min_gain=min(min_gain, 0.5), where=where)
     clump = packer.clump(n=n_balls, fidelity=fidelity)
     fid = clump_fidelity(clump.disks, target_roundness=g.roundness,
                          target_sphericity=g.sphericity, iou=clump.iou)
     curve = []
     for k in sorted(set(curve_ns) | {clump.n_balls}):
-        if k > packer.n_available:
+        try:
+            disks, iou = packer.fit(k)
+        except InputError:  # too small for k disks: the curve stops short
             continue
-        disks, iou = packer.fit(k)
         if k == clump.n_balls:
             curve.append({"n_balls": k, "iou": clump.iou, "roundness": fid.roundness,
                           "sphericity": fid.sphericity})
@@ -151,8 +156,8 @@ def _fit_one(g: GrainInput, name: str, n_balls, fidelity, inertia: str, curve_ns
 def build_sample(sample: str, grains: list[GrainInput], *, n_balls: int | None = None,
                  fidelity: float | None = None, templates: int = DEFAULT_TEMPLATES,
                  seed: int = 0, inertia: str = "sphere", curve_ns=CURVE_BALLS,
-                 max_balls: int = MAX_BALLS, source_file: str = "",
-                 progress=None) -> SampleClumps:
+                 max_balls: int = MAX_BALLS, min_radius: float = MIN_RADIUS_REQ,
+                 source_file: str = "", progress=None) -> SampleClumps:
     """Clump templates for one sample.
 
     Every outline of the sample is validated first; one bad outline (not closed,
@@ -172,6 +177,11 @@ def build_sample(sample: str, grains: list[GrainInput], *, n_balls: int | None =
         The DEM's mass convention for the template volumes.
     curve_ns : sequence of int
         N values of the fidelity-against-N curve.
+    max_balls : int
+        Largest N tried with ``fidelity``.
+    min_radius : float
+        Smallest member radius / the grain's equivalent radius (never below
+        :data:`MIN_RADIUS_PX` photo pixels).
     progress : callable, optional
         Wraps the template loop (a progress bar).
 
@@ -185,7 +195,9 @@ def build_sample(sample: str, grains: list[GrainInput], *, n_balls: int | None =
     if (n_balls is None) == (fidelity is None):
         raise InputError("give exactly one of --balls N or --fidelity F")
     if n_balls is not None and not 1 <= int(n_balls) <= 256:
-        raise InputError(f"--balls must be between 1 and 256, got {n_balls}", field="balls")
+        raise InputError(f"--balls must be between 1 and 256, got {n_balls}")
+    if not 0.0 < min_radius < 1.0:
+        raise InputError(f"--min-radius must be in (0, 1), got {min_radius}")
     problems = []
     for g in grains:
         where = f"sample {sample!r}, image {g.image!r}, grain {g.grain}"
@@ -205,7 +217,8 @@ def build_sample(sample: str, grains: list[GrainInput], *, n_balls: int | None =
         where = f"sample {sample!r}, image {g.image!r}, grain {g.grain}"
         name = f"{g.image or sample}#{g.grain}" if g.image else f"{sample}_{idx + 1:03d}"
         fit = _fit_one(g, name, n_balls, fidelity, inertia, curve_ns,
-                       max_balls if n_balls is None else max(max_balls, int(n_balls)), where)
+                       max_balls if n_balls is None else max(max_balls, int(n_balls)), where,
+                       min_radius)
         t = fit.template
         fits.append(TemplateFit(
             template=ClumpTemplate(t.name, t.disks, weight, t.volume, t.source, t.fidelity),
@@ -215,7 +228,8 @@ def build_sample(sample: str, grains: list[GrainInput], *, n_balls: int | None =
     meta = {"source_file": source_file, "n_grains": len(grains),
             "roundness_mean": float(np.nanmean(r)), "sphericity_mean": float(np.nanmean(s)),
             "selection": {"method": "k-means in (R, S), grain nearest each mean",
-                          "templates": templates, "seed": seed}}
+                          "templates": templates, "seed": seed},
+            "min_radius_req": min_radius}
     return SampleClumps(sample=sample, fits=fits, n_grains=len(grains), meta=meta)
 
 
@@ -258,7 +272,9 @@ def build_from_outlines(path, **kwargs) -> tuple[list[SampleClumps], list[str]]:
 
 def build_chart_cell(roundness: float, sphericity: float, *, n_balls: int | None = None,
                      fidelity: float | None = None, inertia: str = "sphere",
-                     curve_ns=CURVE_BALLS, sample: str | None = None) -> SampleClumps:
+                     curve_ns=CURVE_BALLS, sample: str | None = None,
+                     min_radius: float = MIN_RADIUS_REQ,
+                     max_balls: int = MAX_BALLS) -> SampleClumps:
     """A one-template library for a chart cell (R, S): the clump of the analytic grain.
 
     Raises
@@ -272,4 +288,5 @@ def build_chart_cell(roundness: float, sphericity: float, *, n_balls: int | None
     grain = GrainInput(outline=g.outline, roundness=g.roundness, sphericity=g.sphericity,
                        image="chart", grain=1, extra={"kind": g.kind})
     return build_sample(name, [grain], n_balls=n_balls, fidelity=fidelity, templates=0,
-                        inertia=inertia, curve_ns=curve_ns, source_file="chart")
+                        inertia=inertia, curve_ns=curve_ns, source_file="chart",
+                        min_radius=min_radius, max_balls=max_balls)

@@ -53,6 +53,7 @@ __all__ = [
     "FIT_POINTS",
     "MAX_BALLS",
     "MIN_GAIN",
+    "MIN_RADIUS",
 ]
 
 #: Raster resolution of the greedy stage, pixels per equivalent radius sqrt(A/pi).
@@ -61,6 +62,9 @@ GREEDY_PX_PER_REQ = 40.0
 IOU_PX_PER_REQ = 80.0
 #: Points along the outline in the least-squares fit.
 FIT_POINTS = 240
+#: Default smallest disk radius / equivalent radius: in tests on chart grains, going from
+#: 0.05 to 0.15 changed the 16-disk IoU by at most 0.001 (R = 0.1, S = 0.45).
+MIN_RADIUS = 0.15
 #: Largest N tried when N is chosen from a fidelity target.
 MAX_BALLS = 32
 #: A greedy disk must cover at least this fraction of the grain's area that is not yet
@@ -147,15 +151,22 @@ class ClumpPacker:
         Each new greedy disk overlaps an earlier one by at least this fraction of the smaller
         radius (0.25 by default).
     min_radius : float
-        Smallest disk radius as a fraction of the equivalent radius ``sqrt(A/pi)`` (0.05).
+        Smallest disk radius as a fraction of the equivalent radius ``sqrt(A/pi)``
+        (:data:`MIN_RADIUS`). Small members on a heavy clump take its whole momentum on a
+        small contact radius: they overlap more (relative to their radius) at impact and
+        shorten the engine's critical time step, while adding little area.
     max_balls : int
         Length of the greedy sequence computed (:data:`MAX_BALLS`).
+    min_gain : float
+        Each greedy disk covers at least this fraction of the grain not covered yet
+        (:data:`MIN_GAIN`; for a photographed grain, at least one photo pixel).
     where : str, optional
         Names the outline in error messages.
     """
 
-    def __init__(self, outline, *, min_overlap: float = 0.25, min_radius: float = 0.05,
-                 max_balls: int = MAX_BALLS, where: str | None = None):
+    def __init__(self, outline, *, min_overlap: float = 0.25, min_radius: float = MIN_RADIUS,
+                 max_balls: int = MAX_BALLS, min_gain: float = MIN_GAIN,
+                 where: str | None = None):
         if not 0.0 <= min_overlap < 1.0:
             raise InputError(f"min_overlap must be in [0, 1), got {min_overlap}")
         if not 0.0 < min_radius < 1.0:
@@ -176,7 +187,11 @@ class ClumpPacker:
         self.min_overlap = float(min_overlap)
         self.min_radius = float(min_radius) * self.req
         self.max_balls = int(max_balls)
+        if not 0.0 < min_gain < 1.0:
+            raise InputError(f"min_gain must be in (0, 1), got {min_gain}")
+        self.min_gain = float(min_gain)
         self.fit_points = resample_closed(self.outline, FIT_POINTS)
+        self.greedy_px_per_req = GREEDY_PX_PER_REQ
         self._greedy()
         self._fits: dict[int, tuple[np.ndarray, float]] = {}
 
@@ -185,7 +200,7 @@ class ClumpPacker:
         from scipy.ndimage import distance_transform_edt
         from skimage.morphology import medial_axis
 
-        ppu = GREEDY_PX_PER_REQ / self.req
+        ppu = self.greedy_px_per_req / self.req
         lo = self.outline.min(axis=0) - 3.0 / ppu
         hi = self.outline.max(axis=0) + 3.0 / ppu
         shape = (int(np.ceil((hi[1] - lo[1]) * ppu)), int(np.ceil((hi[0] - lo[0]) * ppu)))
@@ -215,7 +230,7 @@ class ClumpPacker:
         chosen: list[int] = []
         gains: list[float] = []
         allowed = np.ones(len(cand), dtype=bool)
-        min_gain = max(MIN_GAIN * n_pix, 1.0)
+        min_gain = max(self.min_gain * n_pix, 1.0)
         for _ in range(self.max_balls):
             gain = (cover & uncovered).sum(axis=1).astype(float)
             if chosen:
@@ -298,11 +313,18 @@ class ClumpPacker:
         """Disks (outline frame, unit outline area) and IoU of the best N-disk clump."""
         if n < 1:
             raise InputError(f"{self.where}: number of balls must be >= 1, got {n}")
+        if n > self.n_available and self.greedy_px_per_req == GREEDY_PX_PER_REQ:
+            # Out of useful disks at this raster: the leftovers are slivers a few pixels wide.
+            # A twice finer raster resolves them (about 4x the cost, paid only when needed).
+            # Fits already made stay valid, and the warm start below still only adds an
+            # inscribed disk, so fidelity still never falls with N.
+            self.greedy_px_per_req = 2 * GREEDY_PX_PER_REQ
+            self._greedy()
         if n > self.n_available:
             raise InputError(
                 f"{self.where}: too small for {n} disks: only {self.n_available} disks of radius "
-                f">= {self.min_radius / self.req:g} r_eq each cover at least {MIN_GAIN:.2%} of "
-                "the grain not covered yet (ask for fewer balls)")
+                f">= {self.min_radius / self.req:.3g} r_eq each cover at least "
+                f"{self.min_gain:.2%} of the grain not covered yet (ask for fewer balls)")
         key = (n, refine)
         if key in self._fits:
             return self._fits[key]
@@ -336,15 +358,19 @@ class ClumpPacker:
             if not 0.0 < fidelity < 1.0:
                 raise InputError(f"fidelity must be an IoU in (0, 1), got {fidelity}")
             disks = None
-            for k in range(1, self.n_available + 1):
-                disks, iou = self.fit(k, refine)
+            for k in range(1, self.max_balls + 1):
+                try:
+                    disks, iou = self.fit(k, refine)
+                except InputError:  # no room for another disk
+                    break
                 curve.append((k, iou))
                 if iou >= fidelity:
                     break
-            else:
+            if not curve or curve[-1][1] < fidelity:
+                best = max((c[1] for c in curve), default=0.0)
                 raise InputError(
-                    f"{self.where}: IoU {fidelity} not reached with up to {self.n_available} "
-                    f"disks (best {max(c[1] for c in curve):.3f}); lower --fidelity")
+                    f"{self.where}: IoU {fidelity} not reached with up to {len(curve)} "
+                    f"disks (best {best:.3f}); lower --fidelity")
         unit, scale, centroid = normalise_disks(disks)
         outline = (self.outline - centroid) * scale
         return Clump(
@@ -353,17 +379,24 @@ class ClumpPacker:
             method={"method": "greedy-edt+least-squares" if refine else "greedy-edt",
                     "min_overlap": self.min_overlap,
                     "min_radius_req": self.min_radius / self.req,
-                    "greedy_px_per_req": GREEDY_PX_PER_REQ, "iou_px_per_req": IOU_PX_PER_REQ,
+                    "greedy_px_per_req": self.greedy_px_per_req,
+                    "iou_px_per_req": IOU_PX_PER_REQ,
                     "fit_points": FIT_POINTS},
         )
 
     def curve(self, ns, refine: bool = True) -> list[tuple[int, float]]:
         """``(N, IoU)`` for each N in ``ns`` that the outline can hold."""
-        return [(int(k), self.fit(int(k), refine)[1]) for k in ns if k <= self.n_available]
+        out = []
+        for k in ns:
+            try:
+                out.append((int(k), self.fit(int(k), refine)[1]))
+            except InputError:  # too small for k disks
+                continue
+        return out
 
 
 def generate_clump(outline, n_balls: int | None = None, fidelity: float | None = None, *,
-                   refine: bool = True, min_overlap: float = 0.25, min_radius: float = 0.05,
+                   refine: bool = True, min_overlap: float = 0.25, min_radius: float = MIN_RADIUS,
                    max_balls: int = MAX_BALLS, where: str | None = None) -> Clump:
     """Fit a clump of overlapping disks to a closed grain outline.
 

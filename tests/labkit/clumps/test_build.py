@@ -86,7 +86,8 @@ def test_grain_few_pixels_across_is_too_small_for_many_disks():
     area = abs(0.5 * np.sum(g.outline[:, 0] * np.roll(g.outline[:, 1], -1)
                             - np.roll(g.outline[:, 0], -1) * g.outline[:, 1]))
     req = np.sqrt(area / np.pi)
-    # 4 px of equivalent radius in the photo: no disk finer than 1 px = r_eq / 4
+    # 4 px of equivalent radius (a grain of 50 px^2): every disk must cover a photo pixel
+    # not covered yet, 1/(pi 4^2) = 2 % of the grain, and be at least 1 px = r_eq / 4
     tiny = GrainInput(g.outline, 0.3, 0.6, image="t.png", grain=1, px_per_mm=4.0 / req)
     with pytest.raises(InputError, match="too small for 16 disks"):
         build_sample("tiny", [tiny], n_balls=16, curve_ns=())
