@@ -347,6 +347,80 @@ class Simulation:
         s = int(c["c_start"][cid])
         return c["c_members"][s:s + int(c["c_count"][cid])].copy()
 
+    def remove_balls(self, ids):
+        """Delete free balls (e.g. ones that left the region of interest); returns how many.
+
+        Ball ids above a removed one shift down (ids are array positions); clump members
+        cannot be removed this way (use :meth:`remove_clumps`).
+        """
+        ids = np.unique(np.asarray(ids, dtype=np.int64).reshape(-1))
+        if ids.size == 0:
+            return 0
+        if ids.min() < 0 or ids.max() >= self.n_balls:
+            raise DEMInputError("remove_balls: ids out of range")
+        if np.any(self._b["clump"][ids] >= 0):
+            raise DEMInputError("remove_balls: clump members; use remove_clumps")
+        keep = np.ones(self.n_balls, bool)
+        keep[ids] = False
+        self._compact(keep, np.ones(self.n_clumps, bool))
+        return int(ids.size)
+
+    def remove_clumps(self, cids):
+        """Delete whole clumps (and their member balls); returns how many."""
+        cids = np.unique(np.asarray(cids, dtype=np.int64).reshape(-1))
+        if cids.size == 0:
+            return 0
+        if cids.min() < 0 or cids.max() >= self.n_clumps:
+            raise DEMInputError("remove_clumps: ids out of range")
+        keep_c = np.ones(self.n_clumps, bool)
+        keep_c[cids] = False
+        keep = ~np.isin(self._b["clump"], cids)
+        self._compact(keep, keep_c)
+        return int(cids.size)
+
+    def _compact(self, keep, keep_c):
+        b, c = self._b, self._c
+        newid = np.cumsum(keep) - 1
+        newcid = np.cumsum(keep_c) - 1
+        for k in b:
+            b[k] = b[k][keep].copy()
+        cl = b["clump"]
+        b["clump"] = np.where(cl >= 0, newcid[np.maximum(cl, 0)], -1).astype(np.int64)
+        counts = c["c_count"][keep_c]
+        members = []
+        for k in np.flatnonzero(keep_c):
+            s = c["c_start"][k]
+            members.append(newid[c["c_members"][s:s + c["c_count"][k]]])
+        for k in c:
+            if k not in ("c_start", "c_members"):
+                c[k] = c[k][keep_c].copy()
+        c["c_count"] = counts.astype(np.int64)
+        c["c_start"] = (np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+                        if counts.size else np.zeros(0, np.int64))
+        c["c_members"] = (np.concatenate(members).astype(np.int64) if members
+                          else np.zeros(0, np.int64))
+        pi, pj, ph, qi, qw, qh = self._lists
+        sp = keep[pi] & keep[pj] if pi.size else np.zeros(0, bool)
+        sq = keep[qi] if qi.size else np.zeros(0, bool)
+        self._lists = [newid[pi[sp]].astype(np.int64), newid[pj[sp]].astype(np.int64),
+                       ph[sp].copy(), newid[qi[sq]].astype(np.int64), qw[sq].copy(),
+                       qh[sq].copy()]
+        self._force_rebuild = True
+        self._dirty = True
+
+    def remove_outside(self, xmin, ymin, xmax, ymax):
+        """Delete free balls and clumps whose centre is outside the box; returns (balls, clumps).
+
+        Call it from ``run(until=...)`` to drop grains that rolled off a plate (they would
+        otherwise fall for ever and stretch the neighbour grid).
+        """
+        b, c = self._b, self._c
+        out = (b["x"] < xmin) | (b["x"] > xmax) | (b["y"] < ymin) | (b["y"] > ymax)
+        nb = self.remove_balls(np.flatnonzero(out & (b["clump"] < 0)))
+        oc = (c["cx"] < xmin) | (c["cx"] > xmax) | (c["cy"] < ymin) | (c["cy"] > ymax)
+        nc = self.remove_clumps(np.flatnonzero(oc))
+        return nb, nc
+
     # ----------------------------------------------------------------- walls
     def add_wall(self, p0, p1, material, velocity=(0.0, 0.0)):
         """Add a two-sided line-segment wall from p0 to p1 (m); returns its id."""

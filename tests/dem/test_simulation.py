@@ -119,3 +119,21 @@ def test_bad_input_is_named():
         sim.add_balls([0.0], [0.0], [-1.0], material=m)
     with pytest.raises(ValueError, match="steps, until"):
         sim.run()
+
+
+def test_remove_balls_and_clumps_keeps_the_rest_running():
+    sim = _bed(n=30)
+    tpl = np.array([[-5e-4, 0, 6e-4], [5e-4, 0, 6e-4]])
+    sim.add_clumps([tpl, tpl], [0, 1], [5e-3, 1.5e-2], [0.05, 0.05], material=0)
+    sim.run(steps=2000)
+    keep_r = sim.snapshot().r[[0, 2, 29]]
+    assert sim.remove_balls([1, 3]) == 2
+    assert sim.n_balls == 32 and sim.n_clumps == 2
+    assert np.array_equal(sim.snapshot().r[[0, 1, 27]], keep_r)
+    assert sim.remove_clumps([0]) == 1
+    assert sim.n_balls == 30 and sim.n_clumps == 1
+    assert np.array_equal(sim.clump_members(0), [28, 29])
+    nb, nc = sim.remove_outside(-1.0, -1.0, 1.0, 0.04)   # only the clump is above 0.04 m
+    assert (nb, nc) == (0, 1) and sim.n_balls == 28
+    sim.run(steps=2000)
+    assert np.all(np.isfinite(sim.snapshot().y))
