@@ -171,7 +171,8 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
                 settle_ke_fraction: float = 1e-4, max_time: float = 10.0,
                 fill_time_max: float = 0.5, check_interval: float = 0.01,
                 jam_window: float = 0.06, max_taps: int = 60, tap_speed: float = 0.05,
-                tap_duration: float = 0.005, inertia: str = "sphere", skin: float | None = None,
+                tap_duration: float = 0.005, dt_fraction: float = 0.3,
+                inertia: str = "sphere", skin: float | None = None,
                 seed: int = 0,
                 threads: int = 1, keep_snapshot: bool = True) -> PourResult:
     """Pour ``grains`` through the funnel onto the plate and let the pile settle.
@@ -193,6 +194,8 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
         (checked only once the funnel is empty).
     max_time : float
         Cap on simulated time after the gate opens, s.
+    dt_fraction : float
+        A given ``contact.dt`` is capped at this fraction of the engine's critical step.
     seed : int
         Seeds the lattice jitter and the orientations (same seed, same pour).
 
@@ -273,6 +276,13 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
     def steps_for(t):
         return max(1, int(round(t / sim.dt)))
 
+    # a fixed step is capped at dt_fraction of the critical one (fine gradations, small
+    # clump members), so one preset serves every sample
+    crit = sim.critical_time_step()
+    if contact.dt and contact.dt > dt_fraction * crit:
+        sim.set_dt(dt_fraction * crit)
+        log.append(f"time step {contact.dt:.3g} s capped at {dt_fraction} x critical "
+                   f"{crit:.3g} s")
     # -- fill: grains settle on the gate
     sim.run(steps=1)
     dt = sim.dt

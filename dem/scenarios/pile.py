@@ -40,7 +40,7 @@ def peers_pour(radius, *, density: float = 2650.0, friction: float = 0.6,
                geometry: PeersGeometry = PeersGeometry(),
                effects: dict | None = None, settle_ke_fraction: float = 1e-5,
                max_time: float = 6.0, check_interval: float = 0.01, inertia: str = "sphere",
-               skin: float | None = None,
+               skin: float | None = None, dt_fraction: float = 0.3,
                seed: int = 0, threads: int = 1, keep_snapshot: bool = True) -> PourResult:
     """Pour plain disks of the given radii (m) as the peers' LAMMPS script does.
 
@@ -112,6 +112,11 @@ def peers_pour(radius, *, density: float = 2650.0, friction: float = 0.6,
                     pe_released += pe_last - sim.potential_energy()
                 sim.add_balls(x, y, r, material=sand, vx=np.zeros(k),
                               vy=np.full(k, -g.insert_speed))
+                if placed == 0 and contact.dt:
+                    crit = sim.critical_time_step()
+                    if contact.dt > dt_fraction * crit:
+                        sim.set_dt(dt_fraction * crit)
+                        log.append(f"time step capped at {dt_fraction} x critical {crit:.3g} s")
                 pe_last = sim.potential_energy()
                 placed += k
                 next_insert = sim.time + g.insert_every

@@ -37,6 +37,10 @@ def add_model_options(p, *, sand_many: bool = False) -> None:
                        help="grain-grain sliding friction coefficient (default 0.5)")
     p.add_argument("--sieve-range", metavar="COARSE-FINE", default=None,
                    help="uniform gradation between two sieves, e.g. No.16-No.40")
+    p.add_argument("--sieve-sheet", metavar="CSV", default=None,
+                   help="gradation from a sieve sheet (labkit sieve input); with --sample")
+    p.add_argument("--sample", default=None,
+                   help="sample of --sieve-sheet (default: the first)")
     p.add_argument("--base-friction", type=float, default=None,
                    help="grain-base plate friction (default: same as --friction)")
     p.add_argument("--shape", choices=["clumps", "balls"], default=None,
@@ -146,6 +150,11 @@ def config_from_args(args):
             raise InputError(f"expected COARSE-FINE like No.16-No.40, got {args.sieve_range!r}",
                              field="--sieve-range")
         params["gradation"] = gradation_from_range(parts[0], parts[1])
+        params.setdefault("grading", "custom")
+    if getattr(args, "sieve_sheet", None):
+        from labkit.simulate.sample import gradation_from_sheet
+
+        params["gradation"] = gradation_from_sheet(args.sieve_sheet, args.sample)
         params.setdefault("grading", "custom")
     params.update(parse_assignments(getattr(args, "set", []) or []))
     return base.with_params(params) if params else base

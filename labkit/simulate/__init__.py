@@ -26,7 +26,8 @@ Public API
 ``calibration_ridge``, ``ridge_config``
     Parameter calibration against the lab angle with uncertainty (Tables 8.2/8.3), and the
     two-parameter ridge statement.
-``sample_radii``, ``thesis_gradation``, ``gradation_from_sieve``, ``gradation_from_range``,
+``sample_radii``, ``thesis_gradation``, ``gradation_from_sieve``, ``gradation_from_sheet``,
+``gradation_from_range``,
 ``density_from_gs``
     Sample generation from lab data (sieve openings are diameters unless
     ``size_convention="radius"``, the thesis's convention).
@@ -66,6 +67,7 @@ from labkit.simulate.sample import (
     SANDS,
     density_from_gs,
     gradation_from_range,
+    gradation_from_sheet,
     gradation_from_sieve,
     sample_radii,
     thesis_gradation,
@@ -92,5 +94,5 @@ __all__ = [
     "Calibration", "Ridge", "calibrate", "calibrate_config", "calibrate_table",
     "calibration_ridge", "ridge_config", "pfc2d_calibrated", "MEASUREMENT_SD_DEG",
     "SANDS", "sample_radii", "thesis_gradation", "gradation_from_sieve",
-    "gradation_from_range", "density_from_gs",
+    "gradation_from_range", "gradation_from_sheet", "density_from_gs",
 ]

@@ -24,7 +24,8 @@ from labkit.errors import InputError
 
 __all__ = [
     "SIEVE_OPENINGS_MM", "RHO_WATER_20C", "THESIS_SPECIFIC_GRAVITY", "SANDS",
-    "gradation_from_range", "gradation_from_sieve", "thesis_gradation", "normalise_gradation",
+    "gradation_from_range", "gradation_from_sieve", "gradation_from_sheet", "thesis_gradation",
+    "normalise_gradation",
     "sample_radii", "density_from_gs", "bin_counts",
 ]
 
@@ -96,7 +97,7 @@ def thesis_gradation(sand: str, grading: str):
                      "(or give a gradation)", field="grading")
 
 
-def gradation_from_sieve(openings_mm, percent_finer, *, file=None):
+def gradation_from_sieve(openings_mm, percent_finer, *, file=None, min_fraction: float = 0.0):
     """Bins from a sieve-analysis curve: mass fraction of each bin = drop in percent finer.
 
     Parameters
@@ -107,6 +108,9 @@ def gradation_from_sieve(openings_mm, percent_finer, *, file=None):
         Percent passing each sieve (0-100).
     file : str, optional
         The sheet the curve came from, for error messages.
+    min_fraction : float
+        Bins holding less than this fraction of the mass are left out (trace fines would
+        otherwise become many tiny model grains that set the time step).
 
     Returns
     -------
@@ -133,9 +137,35 @@ def gradation_from_sieve(openings_mm, percent_finer, *, file=None):
     total = drops.sum()
     if not total > 0:
         raise InputError("no mass between the sieves", file=file, field="percent_finer")
-    bins = tuple((float(d[i]), float(d[i + 1]), round(float(drops[i] / total), 12))
-                 for i in range(d.size - 1) if drops[i] > 0)
-    return bins
+    keep = [i for i in range(d.size - 1) if drops[i] > max(0.0, min_fraction) * total]
+    if not keep:
+        raise InputError("no sieve bin holds enough mass", file=file, field="percent_finer")
+    kept = sum(drops[i] for i in keep)
+    return tuple((float(d[i]), float(d[i + 1]), round(float(drops[i] / kept), 12))
+                 for i in keep)
+
+
+def gradation_from_sheet(path, sample: str | None = None, min_fraction: float = 0.01):
+    """Gradation of one sample of a sieve sheet (``labkit sieve`` input), via
+    :func:`labkit.lab.sieve.analyse_sieve_sheet`; bins under ``min_fraction`` of the mass
+    (default 1 %) are left out.
+
+    Examples
+    --------
+    >>> bins = gradation_from_sheet("samples/sheets/sieve_uniform.csv", "Sile")
+    >>> [(lo, hi) for lo, hi, _ in bins]
+    [(0.425, 1.18)]
+    """
+    from labkit.lab.sieve import analyse_sieve_sheet
+
+    results = analyse_sieve_sheet(path)
+    if sample is not None:
+        results = [r for r in results if r.sample == sample]
+        if not results:
+            raise InputError(f"sample {sample!r} not in the sheet", file=path, field="sample")
+    g = results[0].gradation
+    return gradation_from_sieve(g.sizes_mm, g.percent_finer, file=path,
+                                min_fraction=min_fraction)
 
 
 def normalise_gradation(bins, *, field="gradation"):

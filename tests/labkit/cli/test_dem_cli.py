@@ -1,6 +1,7 @@
 """``labkit dem repose`` and ``labkit dem sweep`` on tiny real pours."""
 
 import json
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -56,3 +57,16 @@ def test_dem_sweep_writes_table_7_2_form(tmp_path, capsys):
     diff = t.loc[0, "Meric_ours_deg"] - t.loc[0, "Meric_pfc2d_deg"]
     assert t.loc[0, "Meric_diff_deg"] == pytest.approx(diff, abs=0.051)
     assert (out / "fig_7_9_uniform.png").exists()
+
+
+def test_dem_repose_gradation_from_a_sieve_sheet(tmp_path, capsys):
+    sheet = Path(__file__).resolve().parents[3] / "samples" / "sheets" / "sieve_mixed.csv"
+    argv = ["dem", "repose", "--sieve-sheet", str(sheet), "--sample", "Meric", "--sand",
+            "Meric", "--particles", "40", "--seeds", "1", "--workers", "1", "--out",
+            str(tmp_path), "--json"]
+    assert main(argv) == 0
+    cfg = json.loads(capsys.readouterr().out)["config"]
+    # the constructed mixed sheet: a third of the mass in each of No.70-40, 40-16, 16-10
+    assert cfg["grading"] == "custom"
+    assert [b[:2] for b in cfg["gradation"]] == [[0.212, 0.425], [0.425, 1.18], [1.18, 2.0]]
+    assert all(abs(b[2] - 1 / 3) < 0.01 for b in cfg["gradation"])
