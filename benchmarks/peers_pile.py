@@ -67,13 +67,16 @@ def main(argv=None):
     ap.add_argument("--settle", type=float, default=1e-6,
                     help="stop at KE < this fraction of the PE released (default 1e-6, about "
                          "LAMMPS's 1e-11 J per disk)")
+    ap.add_argument("--max-settle-s", type=float, default=1.05,
+                    help="most simulated seconds after the last insertion (default 1.05 = "
+                         "LAMMPS's 300,000-step settle cap)")
     ap.add_argument("--out", default="out/bench_peers", help="output folder")
     args = ap.parse_args(argv)
     base = ReposeConfig(
         sand="peers", geometry="peers", shape="balls", grading="custom",
         gradation=((0.84, 2.38, 1.0),), density_kg_m3=2650.0, preset="paper",
         particle_count=args.particles, drop_height_mm=200.0, settle_ke_fraction=args.settle,
-        max_simulated_s=3.0,
+        max_simulated_s=args.max_settle_s,
         contact={"model": "hertz", "youngs_modulus_pa": 1e7, "poisson": 0.3,
                  "restitution": 0.5, "time_step_s": 3.5e-6, "local_damping": 0.0})
     cases = [(0.6, 0.0), (0.9, 0.0), (0.6, 0.1), (0.9, 0.1)]
