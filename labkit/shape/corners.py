@@ -54,6 +54,13 @@ FIT_TOLERANCE_PX = 0.1
 CORNER_MAX_RADIUS = 1.08
 #: Running-mean window of the fit residuals (fraction of r_inscribed along the outline).
 RESIDUAL_WINDOW = 0.0
+#: ... and at least this long in pixels (the image noise is pixel-scale).
+RESIDUAL_WINDOW_PX = 0.0
+#: Neighbouring corners are one corner when a single circle fits both within this many
+#: fit tolerances (an arc whose growth one noisy point stopped).
+MERGE_TOLERANCE = 3.0
+#: A corner boxed in by two others and turning less than this (radians) is a sliver.
+MIN_FRAGMENT_TURN = 0.2
 #: A corner's arc starts this long on each side of its curvature peak (fraction of r_in).
 MIN_HALF_ARC = 0.04
 
@@ -117,7 +124,7 @@ def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
     tol = max(FIT_TOLERANCE * r_in, FIT_TOLERANCE_PX if noise is None else noise)
     taken = np.zeros(n, bool)
     m0 = max(int(np.ceil(MIN_HALF_ARC * r_in / ds)), 2)
-    w = max(int(round(RESIDUAL_WINDOW * r_in / ds)), 1)
+    w = max(int(round(max(RESIDUAL_WINDOW * r_in, RESIDUAL_WINDOW_PX) / ds)), 1)
     corners = []
     for c in cand:
         if taken[c]:
@@ -173,13 +180,29 @@ def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
         taken[idx] = True
         excluded = False
         if cut is not None:
-            margin = max(m0, 2)
-            near = np.arange(lo - margin, hi + margin + 1) % n
-            excluded = bool(cut[near].any())
+            # the cut mask is already 2 px wider than the cut: test the arc itself
+            excluded = bool(cut[idx].any())
         corners.append(Corner(circ.x, circ.y, min(circ.r, r_in), int(lo % n), int(hi % n),
                               excluded))
     corners.sort(key=lambda k: k.start)
-    return _merge_adjacent(xy, corners, tol, w, cut, m0)
+    corners = _merge_adjacent(xy, corners, tol, w, cut, m0)
+    return _drop_fragments(corners, n, ds)
+
+
+def _drop_fragments(corners, n, ds):
+    """Drop slivers left between two grown corners (an arc turning less than
+    :data:`MIN_FRAGMENT_TURN` with a corner on either side)."""
+    if len(corners) < 2:
+        return corners
+    keep = []
+    for i, c in enumerate(corners):
+        prev, nxt = corners[i - 1], corners[(i + 1) % len(corners)]
+        span = ((c.stop - c.start) % n + 1) * ds
+        boxed = (c.start - prev.stop) % n <= 2 and (nxt.start - c.stop) % n <= 2
+        if boxed and span / max(c.r, 1e-300) < MIN_FRAGMENT_TURN:
+            continue
+        keep.append(c)
+    return keep
 
 
 def _merge_adjacent(xy, corners, tol, w, cut, m0):
@@ -193,17 +216,16 @@ def _merge_adjacent(xy, corners, tol, w, cut, m0):
             if a is b:
                 break
             gap = (b.start - a.stop) % n
-            if gap > 2:
+            if gap > 2 or a.excluded != b.excluded:
                 continue
             lo = a.start
             hi = a.start + ((b.stop - a.start) % n)
             if hi - lo + 1 >= n:
                 continue
             res, c = _max_residual(_take(xy, lo, hi), w)
-            if res > tol:
+            if res > MERGE_TOLERANCE * tol:
                 continue
             excluded = a.excluded or b.excluded
-            merged = Corner(c.x, c.y, min(c.r, max(a.r, b.r, c.r)), a.start, b.stop, excluded)
             merged = Corner(c.x, c.y, c.r, a.start, b.stop, excluded)
             keep = [k for j, k in enumerate(corners) if j not in (i, (i + 1) % len(corners))]
             corners = sorted(keep + [merged], key=lambda k: k.start)

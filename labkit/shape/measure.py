@@ -219,8 +219,9 @@ def measure_mask(mask, px_per_mm: float, *, sample: str = "", image: str = "",
 
     Parameters
     ----------
-    mask : 2-D bool array
-        True on the grains.
+    mask : 2-D bool array, or float array of area coverage in [0, 1]
+        True on the grains. A float array is read as each pixel's covered fraction (an
+        anti-aliased rasterisation); its outline is then as good as a photo's.
     px_per_mm : float
         Pixels per millimetre (> 0).
 
@@ -237,6 +238,18 @@ def measure_mask(mask, px_per_mm: float, *, sample: str = "", image: str = "",
     (1, 1.0, 0.99)
     >>> round(res[0].centroid_x_px, 1), round(res[0].centroid_y_px, 1)
     (100.0, 90.0)
+
+    An anti-aliased (coverage) mask of a rounded rectangle, R = 0.3 and
+    S = 1 / (sqrt(1.2^2 + 0.7^2) + 0.3) = 0.5920:
+
+    >>> from labkit.shape.synth import render_photo, rounded_rectangle
+    >>> g = rounded_rectangle(1.5, 1.0, 0.3).scaled(60)
+    >>> p = render_photo([g], [(150, 120)], (240, 300), blur_px=0, noise=0, light_gradient=0,
+    ...                  contrast=0.8, dark_on_light=False)
+    >>> cov = (p.image / 255.0 - 0.15) / 0.8
+    >>> r = measure_mask(cov, px_per_mm=10.0)[0]
+    >>> round(r.roundness, 2), round(r.sphericity, 3)
+    (0.3, 0.592)
     """
     from scipy import ndimage
 
@@ -246,6 +259,10 @@ def measure_mask(mask, px_per_mm: float, *, sample: str = "", image: str = "",
     if not (np.isfinite(px_per_mm) and px_per_mm > 0):
         raise InputError(f"px_per_mm must be a number > 0, got {px_per_mm!r}",
                          field="px_per_mm")
+    coverage = None
+    if np.issubdtype(mask.dtype, np.floating):
+        coverage = np.clip(np.nan_to_num(mask.astype(float)), 0.0, 1.0)
+        mask = coverage > 0.5
     mask = ndimage.binary_fill_holes(mask.astype(bool))
     lab, n = ndimage.label(mask, structure=np.ones((3, 3)))
     out = []
@@ -260,12 +277,20 @@ def measure_mask(mask, px_per_mm: float, *, sample: str = "", image: str = "",
             continue
         if sl[0].start == 0 or sl[1].start == 0 or sl[0].stop == H or sl[1].stop == W:
             continue
-        fld = ndimage.gaussian_filter(own.astype(float), MASK_BLUR_PX)
+        if coverage is None:
+            fld = ndimage.gaussian_filter(own.astype(float), MASK_BLUR_PX)
+            noise = MASK_NOISE_PX
+        else:
+            near = ndimage.binary_dilation(own, iterations=2)
+            others = (lab[r0:r1, c0:c1] > 0) & ~own
+            fld = np.where(near & ~others, coverage[r0:r1, c0:c1], 0.0)
+            fld = ndimage.gaussian_filter(fld, 0.7)
+            noise = None
         xy = contour_from_field(fld, 0.5, offset=(r0, c0))
         if xy is None:
             continue
         out.append(measure_contour(xy, px_per_mm, sample=sample, image=image,
-                                   grain=len(out) + 1, noise_px=MASK_NOISE_PX))
+                                   grain=len(out) + 1, noise_px=noise))
     return out
 
 

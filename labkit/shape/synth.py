@@ -421,8 +421,12 @@ def render_photo(grains, positions, shape=(1000, 1400), *, angles=None, blur_px=
             continue
         hw, hh = (x1c - x0c) * f, (y1c - y0c) * f
         hi = np.zeros((hh, hw), np.uint8)
-        # low-res pixel centre j maps to high-res centres (j - x0c + 0.5) * f - 0.5
-        pts = ((xy - [x0c, y0c] + 0.5) * f - 0.5) * 16
+        # low-res pixel centre j maps to high-res centres (j - x0c + 0.5) * f - 0.5.
+        # cv2.fillPoly also fills the pixels its edges pass through (about half a high-res
+        # pixel all round): draw the outline moved inwards by that half pixel.
+        inner = _offset_inwards(gg.outline, 0.5 / f)
+        xs = np.column_stack([inner[:, 0] + px, -inner[:, 1] + py])
+        pts = ((xs - [x0c, y0c] + 0.5) * f - 0.5) * 16
         cv2.fillPoly(hi, [np.round(pts).astype(np.int32)], 1, lineType=cv2.LINE_8, shift=4)
         lo = hi.reshape(y1c - y0c, f, x1c - x0c, f).mean(axis=(1, 3))
         sub = cover[y0c:y1c, x0c:x1c]
@@ -458,6 +462,18 @@ def render_photo(grains, positions, shape=(1000, 1400), *, angles=None, blur_px=
               "shadow": shadow,
               "bit_depth": bit_depth, "color": color, "contrast": contrast, "seed": seed}
     return Photo(img, truth, params)
+
+
+def _offset_inwards(xy: np.ndarray, d: float) -> np.ndarray:
+    """Move each vertex of a counter-clockwise outline inwards by ``d`` along its normal."""
+    e = np.roll(xy, -1, axis=0) - xy
+    nrm = np.column_stack([e[:, 1], -e[:, 0]])
+    nrm /= np.maximum(np.hypot(nrm[:, 0], nrm[:, 1]), 1e-300)[:, None]
+    v = nrm + np.roll(nrm, 1, axis=0)
+    v /= np.maximum(np.hypot(v[:, 0], v[:, 1]), 1e-300)[:, None]
+    # at a corner between edges with normals n1, n2 the offset is d / cos(half the turn)
+    c = np.clip((v * nrm).sum(axis=1), 0.2, 1.0)
+    return xy - (d / c)[:, None] * v
 
 
 def random_photo(seed: int, n_grains: int = 6, inscribed_px: float = 70.0,
