@@ -484,6 +484,7 @@ def _validate_section(d, out) -> str:
             f"<p>RMSE {_num(d.get('rmse_deg'))} deg, MAE {_num(d.get('mae_deg'))} deg, "
             f"bias {_num(d.get('bias_deg'))} deg over {len(rows)} tests. "
             "Rows beyond the combined uncertainty first.</p>"
+            + "".join(f'<p class="note">{_e(n)}</p>' for n in d.get("notes", []))
             + _table(["sand", "grading", "measured deg", "±", "model deg", "spread",
                       "residual", "beyond uncertainty"], body, left=2)
             + figs + _file_figures(d, out))

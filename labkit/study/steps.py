@@ -30,8 +30,8 @@ __all__ = ["default_steps", "DEM_SETTINGS"]
 #: DEM effort per preset used by the study: friction points of the Table 7.2/7.3 sweep and
 #: seeds per point. The grain counts are the simulate package's presets.
 DEM_SETTINGS = {
-    "quick": {"frictions": (0.4, 0.65, 0.9), "seeds": 1},
-    "paper": {"frictions": (0.4, 0.5, 0.6, 0.7, 0.8, 0.9), "seeds": 3},
+    "quick": {"frictions": (0.4, 0.65, 0.9), "seeds": 1, "max_iter": 2},
+    "paper": {"frictions": (0.4, 0.5, 0.6, 0.7, 0.8, 0.9), "seeds": 3, "max_iter": 6},
 }
 
 
@@ -316,11 +316,15 @@ def _clumps_run(ctx, sand, upstream, workdir):
     if not results:
         raise InputError("; ".join(failures) or f"sand {sand!r}: no clump built")
     res = results[0]
-    path = clumps.write_library(workdir / "clumps.json", {sand: res.templates},
-                                samples={sand: res.meta},
-                                generator={"by": "labkit study", "sieve_range": rng,
-                                           "balls": m.balls_per_clump,
-                                           "templates": m.templates, "seed": ctx.study.seed})
+    tmp = clumps.write_library(workdir / "clumps.json", {sand: res.templates},
+                               samples={sand: res.meta},
+                               generator={"by": "labkit study", "sieve_range": rng,
+                                          "balls": m.balls_per_clump,
+                                          "templates": m.templates, "seed": ctx.study.seed})
+    # The DEM store keys runs by configuration, which names the library by its path: a
+    # content-addressed name makes new clumps new runs instead of stale cached ones.
+    path = workdir / f"clumps-{hash_path(tmp)[:12]}.json"
+    tmp.replace(path)
     fig1 = save_figure(clumps.template_figure(res.fits, title=f"{sand} ({rng})"),
                        workdir / "templates.png", dpi=80)
     fig2 = save_figure(clumps.fidelity_figure(res.fits, title=f"{sand} ({rng})"),
@@ -361,7 +365,7 @@ def _settings(ctx) -> dict:
     if ctx.study.model.calibrate != "friction":
         values = (lo, round((lo + hi) / 2, 6), hi)
     seeds = ctx.study.model.seeds or base["seeds"]
-    return {"values": values, "seeds": seeds}
+    return {"values": values, "seeds": seeds, "max_iter": base["max_iter"]}
 
 
 def sample_config(ctx, sand: str, grading: str, upstream: dict):
@@ -376,6 +380,7 @@ def sample_config(ctx, sand: str, grading: str, upstream: dict):
         raise InputError(f"sand {sand!r}: no {grading} sieve sample", field="sieve_samples")
     gradation = simulate.gradation_from_sieve(curve["size_mm"], curve["percent_finer"])
     kw = {"sand": sand, "grading": grading, "gradation": gradation,
+          "size_convention": ctx.study.model.size_convention,
           "specific_gravity": float(upstream["gs"]["gs_20c"]), "preset": ctx.preset}
     clumps = upstream.get("clumps")
     if clumps:
@@ -423,7 +428,9 @@ def _calibrate_run(ctx, sand, upstream, workdir):
             curve.append({"value": v, "mean_deg": st["mean_deg"],
                           "spread_deg": st["spread_deg"], "seeds": st["seeds"]})
         if not curve:
-            raise ComputationError(f"{sand} {grading}: every pour failed: " + notes[0])
+            gradings.append({"grading": grading, "curve": [], "status": "failed",
+                             "note": "every pour failed: " + notes[0]})
+            continue
         row = {"grading": grading, "curve": curve,
                "particles": int(all_runs[0].particles_total),
                "wall_s": float(sum(r.wall_s for r in all_runs))}
@@ -443,6 +450,9 @@ def _calibrate_run(ctx, sand, upstream, workdir):
                 notes.insert(0, f"calibration failed: {exc}")
         row["note"] = "; ".join(notes)
         gradings.append(row)
+    if not any(g["curve"] for g in gradings):
+        raise ComputationError(f"{sand}: every pour failed: "
+                               + "; ".join(f"{g['grading']}: {g['note']}" for g in gradings))
     return {"parameter": model.calibrate, "gradings": gradings, "seeds": seeds,
             "preset": ctx.preset}
 
@@ -490,8 +500,8 @@ def study_model(ctx, upstream, sands) -> dict:
         up = {k: v[sand] for k, v in upstream.items() if isinstance(v, dict) and sand in v}
         for smp in up["sieve"]["samples"]:
             cfg = sample_config(ctx, sand, smp["grading"], up).to_dict()
-            keep = ("gradation", "specific_gravity", "shape", "clump_library",
-                    "balls_per_clump", "preset", *ctx.options)
+            keep = ("gradation", "size_convention", "specific_gravity", "shape",
+                    "clump_library", "balls_per_clump", "preset", *ctx.options)
             lookup[f"{sand} {smp['grading']}"] = {k: cfg[k] for k in keep
                                                   if cfg.get(k) is not None}
     lo, hi = model.bounds
@@ -550,8 +560,13 @@ def _validation(ctx, upstream, workdir, diagnose: bool):
         if col not in meas.columns:
             raise InputError(f"missing column {col!r}", file=ctx.study.measurements,
                              field=col)
-    left_out = sorted(set(meas["sand"]) - set(sands))
-    meas = meas[meas["sand"].isin(sands)].copy()
+    # rows whose sand and grading the DEM could pour (the calibration step's curve)
+    ok = {(s, g["grading"]) for s in sands for g in cal[s].get("gradings", []) if g["curve"]}
+    keep = [(a, b) in ok for a, b in zip(meas["sand"], meas["grading"], strict=True)]
+    left_out = sorted({f"{a} {b}" for (a, b), k in
+                       zip(zip(meas["sand"], meas["grading"], strict=True), keep, strict=True)
+                       if not k})
+    meas = meas[keep].copy()
     if meas.empty:
         raise InputError("no measurement row of a sand whose DEM calibration completed",
                          file=ctx.study.measurements)
@@ -564,7 +579,8 @@ def _validation(ctx, upstream, workdir, diagnose: bool):
     model = ModelFile.from_dict(study_model(ctx, upstream, sands), source="study model")
     write_model(model, workdir / "model.toml")
     predict = dem_predictor(store=ctx.store, scheduler=ctx.scheduler, progress=True)
-    res = validate(predict, model, table, run_diagnosis=diagnose)
+    res = validate(predict, model, table, run_diagnosis=diagnose,
+                   max_iter=_settings(ctx)["max_iter"])
     return res, predict, left_out
 
 
@@ -595,7 +611,8 @@ def _validate_run(ctx, target, upstream, workdir):
              "z": r["z"], "flag": bool(r["disagree"]),
              **_covariates(upstream, r["sand"], r["grading"])}
             for r in pred.to_dict("records")]
-    notes = [f"sand(s) left out (no calibration): {', '.join(left_out)}"] if left_out else []
+    notes = ([f"left out (no DEM pour or calibration): {', '.join(left_out)}"]
+             if left_out else [])
     return {"rows": rows, "rmse_deg": summ["rmse_deg"], "mae_deg": summ["mae_deg"],
             "bias_deg": summ["bias_deg"], "chi2": summ["chi2"], "dof": summ["dof"],
             "parameters": summ["parameters"], "parameter_se": summ["parameter_se"],

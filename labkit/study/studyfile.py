@@ -68,7 +68,7 @@ GRADINGS = ("uniform", "well")
 _STUDY_KEYS = {"name", "seed", "preset", "reference"}
 _MEAS_KEYS = {"file", "repeatability_deg"}
 _MODEL_KEYS = {"calibrate", "per", "bounds", "balls_per_clump", "templates", "effects",
-               "candidates", "seeds", "model_file"}
+               "candidates", "seeds", "model_file", "size_convention"}
 _SAND_KEYS = {"name", "sieve_sheet", "sieve_samples", "gs_sheet", "gs_sample", "grain_photos",
               "px_per_mm", "pile_photos", "pile_px_per_mm", "pile_manifest"}
 
@@ -253,6 +253,10 @@ class ModelSpec:
         Effects the diagnosis tries.
     seeds : int or None
         DEM seeds per run (``None``: the preset's choice).
+    size_convention : {"radius", "diameter"}
+        How a sieve opening becomes a model grain size: ``radius`` is the thesis's
+        convention (sec. 7.4: openings used as radii, 0.42-1.19 mm for No.16-40), which also
+        keeps the quick preset's time step stable; ``diameter`` is the physical reading.
     model_file : Path or None
         A model TOML in issue 8's format; when given it is used as is.
     """
@@ -265,6 +269,7 @@ class ModelSpec:
     effects: tuple = ()
     candidates: tuple = ("rolling_resistance", "base_friction", "cohesion", "clump_balls")
     seeds: int | None = None
+    size_convention: str = "radius"
     model_file: Path | None = None
 
     @classmethod
@@ -303,6 +308,12 @@ class ModelSpec:
                 if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
                     raise InputError("expected a list of effect names", file=file, field=key)
                 kw[key] = tuple(v)
+        if "size_convention" in d:
+            if d["size_convention"] not in ("radius", "diameter"):
+                raise InputError(f"expected 'radius' or 'diameter', got "
+                                 f"{d['size_convention']!r}", file=file,
+                                 field="size_convention")
+            kw["size_convention"] = d["size_convention"]
         if "model_file" in d:
             kw["model_file"] = _path(root, d["model_file"], "model_file", file)
         return cls(**kw)

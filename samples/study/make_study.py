@@ -224,7 +224,10 @@ def study_toml(sands, ranges_of, with_piles=True, name="Five sands of the thesis
              'reference = "reference"', "", "[measurements]", 'file = "repose_lab.csv"',
              "repeatability_deg = 0.5", "", "[model]", 'calibrate = "friction"',
              'per = "sand"', "bounds = [0.3, 1.0]", "balls_per_clump = 4",
-             f"templates = {templates}", ""]
+             f"templates = {templates}",
+             "# sieve openings as grain radii, as the thesis's model did (sec. 7.4)",
+             'size_convention = "radius"',
+             'candidates = ["rolling_resistance", "base_friction", "cohesion"]', ""]
     for sand in sands:
         photos = ", ".join(f'"{r}" = "grains/{sand}/{r}"' for r in ranges_of[sand])
         scales = ", ".join(f'"{r}" = {PX_PER_MM[r]}' for r in ranges_of[sand])

@@ -105,14 +105,18 @@ def test_whole_chain_cli_resume_and_browser(make_study, tmp_path):
     bad = {k: v["error"] for k, v in t.items() if v["status"] not in ("done", "cached")}
     assert code == 0, bad
     cal = t[("calibrate", "Crushed")]["data"]
-    lab = {"uniform": 36.5, "well": 36.5}  # thesis Table 5.1, Crushed
-    for g in cal["gradings"]:
-        assert g["lab_deg"] == lab[g["grading"]]
-        assert len(g["curve"]) == 3
+    poured = [g for g in cal["gradings"] if g["curve"]]
+    assert poured, cal
+    for g in poured:
+        assert g["lab_deg"] == 36.5  # thesis Table 5.1: Crushed, both gradings
+        assert [p["value"] for p in g["curve"]] == [0.3, 0.65, 1.0]  # bounds and midpoint
+        assert all(0 < p["mean_deg"] < 60 for p in g["curve"])
     val = t[("validate", "study")]["data"]
-    assert {(r["sand"], r["grading"]) for r in val["rows"]} == {("Crushed", "uniform"),
-                                                               ("Crushed", "well")}
-    assert val["rmse_deg"] >= 0
+    rows = {(r["sand"], r["grading"]): r for r in val["rows"]}
+    assert set(rows) == {("Crushed", g["grading"]) for g in poured}
+    # RMSE over the rows, by hand: sqrt(mean((measured - predicted)^2))
+    res = [r["measured_deg"] - r["predicted_deg"] for r in rows.values()]
+    assert val["rmse_deg"] == pytest.approx((sum(x * x for x in res) / len(res)) ** 0.5)
     assert t[("diagnose", "study")]["data"]["verdict"]
     # resume: a second run through the CLI computes nothing
     code = main(["study", str(study_dir), "--out", str(out), "--json"])
