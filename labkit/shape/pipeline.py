@@ -198,6 +198,8 @@ def process_folders(dirs, *, px_per_mm: float | None = None, manifest=None,
             tasks.append((str(p), sample, scale, extra, fig, min_grain_px))
     jobs = jobs or min(os.cpu_count() or 1, 8)
     jobs = max(1, min(jobs, len(tasks)))
+    if jobs > 1:
+        _warm_kernels()  # forked workers inherit the compiled kernels
     bar = progress(total=len(tasks), desc=progress_desc, unit="photo")
     try:
         if jobs == 1:
@@ -223,6 +225,16 @@ def process_folders(dirs, *, px_per_mm: float | None = None, manifest=None,
         if r.get("figure"):
             run.figures.append(r["figure"])
     return run
+
+
+def _warm_kernels() -> None:
+    from labkit.shape._kernels import fit_circle_kernel, inscribed_kernel, mec_kernel
+
+    t = np.linspace(0.0, 6.0, 16)
+    x, y = np.cos(t), np.sin(t)
+    fit_circle_kernel(x, y, 2, 1)
+    mec_kernel(x.copy(), y.copy())
+    inscribed_kernel(x, y, 0.0, 0.0, 0.1, 0.05)
 
 
 def _safe(name: str) -> str:

@@ -164,3 +164,30 @@ def test_the_samples_folder_matches_its_truth(tmp_path):
     s = pd.read_csv(tmp_path / "summary.csv").iloc[0]
     assert (s["excluded_border"], s["excluded_specks"]) == (
         int(truth["cut_by_border"].sum()), int(truth["speck"].sum()))
+
+
+def test_tiff_16_bit_and_colour_jpeg_are_read(tmp_path):
+    import cv2
+
+    from labkit.shape.synth import disc, render_photo, rounded_rectangle
+
+    d = tmp_path / "mixed"
+    d.mkdir()
+    grains = [rounded_rectangle(1.5, 1.0, 0.4).scaled(45), disc(40.0)]
+    p16 = render_photo(grains, [(120, 120), (300, 130)], (260, 420), bit_depth=16, seed=1)
+    cv2.imwrite(str(d / "a.tif"), p16.image)
+    pc = render_photo(grains, [(120, 120), (300, 130)], (260, 420), color=True,
+                      dark_on_light=False, seed=2)
+    cv2.imwrite(str(d / "b.jpg"), cv2.cvtColor(pc.image, cv2.COLOR_RGB2BGR),
+                [cv2.IMWRITE_JPEG_QUALITY, 95])
+    out = tmp_path / "out"
+    assert main(["shape", str(d), "--px-per-mm", "50", "--out", str(out), "--no-figures",
+                 "--jobs", "1"]) == 0
+    g = pd.read_csv(out / "grains.csv")
+    assert sorted(set(g["image"])) == ["a.tif", "b.jpg"]
+    # the disc: R = 1, S = 1 (JPEG artefacts cost a little)
+    discs = g[g["centroid_x_px"] > 250]
+    assert np.allclose(discs["roundness"], 1.0, atol=0.02)
+    assert np.allclose(discs["sphericity"], 1.0, atol=0.01)
+    # diameter 80 px at 50 px/mm = 1.6 mm
+    assert np.allclose(discs["equivalent_diameter_mm"], 1.6, rtol=0.01)

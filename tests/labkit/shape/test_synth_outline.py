@@ -49,3 +49,14 @@ def test_measure_outline_recovers_analytic_values(R, S):
     assert m.roundness == pytest.approx(R, abs=0.02)
     assert m.sphericity == pytest.approx(S, abs=0.002)
     assert m.inscribed_radius_mm == pytest.approx(0.7, rel=0.003)
+
+
+def test_measure_outline_does_not_depend_on_start_point_or_direction():
+    g = grain_outline_for(0.35, 0.62)
+    ref = measure_outline(g.outline)
+    for shift in (17, 250, 1111):
+        m = measure_outline(np.roll(g.outline, shift, axis=0))
+        assert m.roundness == pytest.approx(ref.roundness, abs=2e-3)
+        assert m.sphericity == pytest.approx(ref.sphericity, abs=1e-4)
+    m = measure_outline(g.outline[::-1])  # clockwise input
+    assert m.roundness == pytest.approx(ref.roundness, abs=2e-3)
