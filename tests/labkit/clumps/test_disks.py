@@ -62,3 +62,30 @@ def test_rotation_keeps_radii_and_bounding_radius():
     q = rotate_disks(d, math.pi / 2)
     assert q[0] == pytest.approx([0.0, 1.0, 0.5])
     assert bounding_radius(q) == pytest.approx(1.5)
+
+
+def test_union_area_is_invariant_and_bounded_property():
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    disk = st.tuples(st.floats(-2, 2), st.floats(-2, 2), st.floats(0.1, 1.5))
+
+    @settings(max_examples=40, deadline=None)
+    @given(st.lists(disk, min_size=1, max_size=6), st.floats(0, 2 * math.pi),
+           st.floats(-5, 5), st.floats(-5, 5))
+    def check(ds, angle, tx, ty):
+        d = np.array(ds)
+        area, c = union_area_centroid(d)
+        # max single disk <= union <= sum of disks
+        assert area <= math.pi * np.sum(d[:, 2] ** 2) * (1 + 1e-9)
+        assert area >= math.pi * np.max(d[:, 2]) ** 2 * (1 - 1e-9)
+        # a rigid motion moves the centroid with it and keeps the area
+        q = rotate_disks(d, angle)
+        q[:, 0] += tx
+        q[:, 1] += ty
+        a2, c2 = union_area_centroid(q)
+        assert a2 == pytest.approx(area, rel=1e-9)
+        rot = np.array([[math.cos(angle), -math.sin(angle)], [math.sin(angle), math.cos(angle)]])
+        assert c2 == pytest.approx(rot @ c + [tx, ty], abs=1e-9)
+
+    check()
