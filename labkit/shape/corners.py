@@ -61,6 +61,10 @@ RESIDUAL_WINDOW_PX = 0.0
 MERGE_TOLERANCE = 3.0
 #: A corner boxed in by two others and turning less than this (radians) is a sliver.
 MIN_FRAGMENT_TURN = 0.2
+#: Multiple of the expected overshoot sqrt(2 r tol) trimmed off each end of a grown arc
+#: before the final fit (1 is the geometric estimate; 1.5 also drops the blurred tangent
+#: transition, chosen on synthetic photos: bias +0.003 at 70 px instead of +0.005).
+TRIM = 1.5
 #: A corner's arc starts this long on each side of its curvature peak (fraction of r_in).
 MIN_HALF_ARC = 0.04
 
@@ -169,6 +173,12 @@ def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
                     step_r //= 2
                 else:
                     grow_r = False
+        if TRIM > 0 and hi - lo + 1 < n:
+            # the grown arc overshoots onto the straight sides by about sqrt(2 r tol) at
+            # each end (where a tangent leaves the circle by tol): refit without it
+            k = int(round(TRIM * np.sqrt(2.0 * circ.r * tol) / ds))
+            if hi - lo - 2 * k >= 6:
+                _, circ = _max_residual(_take(xy, lo + k, hi - k), 1)
         if circ.r > CORNER_MAX_RADIUS * r_in:
             continue
         # the circle must lie on the inner side of the outline (a convex corner)
