@@ -4,9 +4,10 @@ A study runs a fixed sequence of steps (sieve -> G_s -> shape -> repose photos -
 DEM calibration -> validate -> diagnose). A step runs once per sand (``per_sand``) or once
 for the whole study. Each run of a step on a target is a *task*:
 
-- its **key** is the SHA-256 of the step's name and version, the labkit version, a
-  description of its inputs (file contents hashed, parameters) and the keys of the upstream
-  tasks it used, so a changed sheet re-runs exactly the tasks downstream of it;
+- its **key** is the SHA-256 of the step's name and version, the labkit version, the
+  source of the step's function, a description of its inputs (file contents hashed,
+  parameters) and the keys of the upstream tasks it used, so a changed sheet re-runs
+  exactly the tasks downstream of it;
 - its result (a JSON-able dict) is written atomically to ``OUT/cache/<step>/<target>.json``
   only when the task completes, so an interrupted study resumes where it stopped and a
   rerun reuses everything already computed;
@@ -78,9 +79,22 @@ def task_key(step: Step, inputs: dict, upstream_keys: dict) -> str:
     from labkit import __version__
 
     doc = {"step": step.name, "step_version": step.version, "labkit": __version__,
-           "inputs": to_jsonable(inputs), "upstream": upstream_keys}
+           "code": _code_hash(step.run), "inputs": to_jsonable(inputs),
+           "upstream": upstream_keys}
     text = json.dumps(doc, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _code_hash(func) -> str:
+    """Hash of the source of the step's function, so editing a step invalidates its cache
+    (a changed library it calls is covered by the labkit version)."""
+    import inspect
+
+    try:
+        src = inspect.getsource(func)
+    except (OSError, TypeError):
+        src = getattr(func, "__qualname__", repr(func))
+    return hashlib.sha256(src.encode()).hexdigest()[:16]
 
 
 @dataclass

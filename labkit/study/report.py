@@ -369,8 +369,13 @@ def _calibration_section(res, ref, out) -> str:
                   if g.get("grading") == grading}
         if not curves:
             continue
-        values = sorted({round(p["value"], 4) for g in curves.values()
-                         for p in g.get("curve", [])})
+        values = {round(p["value"], 4) for g in curves.values() for p in g.get("curve", [])}
+        pfc_df = ref.get("repose_pfc2d_clumps")
+        if pfc_df is not None and param == "friction":
+            # the thesis's rows too, so its PFC2D values stand beside ours
+            values |= {round(float(v), 4) for v in
+                       pfc_df.loc[pfc_df["grading"] == grading, "friction"]}
+        values = sorted(values)
         sands = list(curves)
         rows = []
         for v in values:
@@ -381,7 +386,8 @@ def _calibration_section(res, ref, out) -> str:
                 pfc = _ref_value(ref, "repose_pfc2d_clumps", "repose_deg", grading=grading,
                                  friction=_fmt_fric(v), sand=s) if param == "friction" else None
                 cell = "&ndash;" if pt is None else (
-                    f"{pt['mean_deg']:.1f} &plusmn; {pt.get('spread_deg') or 0:.1f}")
+                    f"{pt['mean_deg']:.1f}" + (f" &plusmn; {pt['spread_deg']:.1f}"
+                                               if pt.get("spread_deg") is not None else ""))
                 if pfc is not None:
                     cell += f" <span class=\"note\">(PFC2D {pfc:.1f})</span>"
                 row.append(cell)

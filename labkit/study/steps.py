@@ -129,9 +129,6 @@ def _shape_inputs(ctx, sand):
             "px_per_mm": spec.px_per_mm}
 
 
-#: Photo suffixes read by the shape step (as ``labkit shape``).
-_PHOTO_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff")
-
 #: The thesis's rule (sec. 4.3, law of large numbers): at least 30 grains per sample.
 MIN_GRAINS = 30
 
@@ -151,71 +148,59 @@ def _stats(values) -> dict:
 
 
 def _shape_run(ctx, sand, upstream, workdir):
-    import cv2
+    import pandas as pd
 
-    from labkit.errors import LabkitError
     from labkit.fileio import save_figure, write_csv
-    from labkit.progress import progress
     from labkit.shape.chart import chart_figure
-    from labkit.shape.measure import measure_image
-    from labkit.shape.outlines import outline_record, write_outlines
+    from labkit.shape.outlines import write_outlines
+    from labkit.shape.pipeline import find_images, process_folders
 
     spec = ctx.study.sand(sand)
-    ranges, grains, failures, figures, outlines = [], {}, [], [], {}
+    manifest, folders, failures = {}, [], []
     for rng, folder in sorted(spec.grain_photos.items()):
         scale = spec.scale(rng)
         if scale is None:
             raise InputError(f"sand {sand!r}: no px_per_mm for the {rng} photos",
                              field="px_per_mm")
-        files = sorted(p for p in Path(folder).iterdir()
-                       if p.suffix.lower() in _PHOTO_SUFFIXES and p.is_file())
-        if not files:
-            failures.append({"file": str(folder), "error": "no photo in the folder"})
-            continue
-        results, border, specks = [], 0, 0
-        for f in progress(files, desc=f"shape {sand} {rng}", unit="photo"):
-            img = cv2.imread(str(f), cv2.IMREAD_UNCHANGED)
-            if img is None:
-                failures.append({"file": f.name, "error": "cannot read the image"})
-                continue
-            try:
-                res = measure_image(img, scale, sample=f"{sand} {rng}",
-                                          image_name=f.name)
-            except (LabkitError, ValueError) as exc:
-                failures.append({"file": f.name, "error": str(exc)})
-                continue
-            if not res.grains:
-                failures.append({"file": f.name, "error": "no grain found in the image"})
-            results += res.grains
-            border += res.excluded_border
-            specks += res.excluded_specks
-        if not results:
+        folders.append(folder)
+        for p in find_images(Path(folder)):
+            manifest[p.name] = {"sample": f"{sand} {rng}", "px_per_mm": scale, "sand": sand,
+                                "sieve_range": rng}
+    # one process pool over every photo of the sand (labkit shape's own pipeline)
+    run = process_folders(folders, manifest=manifest, progress_desc=f"shape {sand}")
+    failures = [{"file": f.get("image") or f.get("sample"), "error": f["reason"]}
+                for f in run.failures]
+    ranges, grains, figures, outlines = [], {}, [], {}
+    for rng in sorted(spec.grain_photos):
+        sample = f"{sand} {rng}"
+        rows = [g for g in run.grains if g["sample"] == sample]
+        if not rows:
             continue
         sub = workdir / _safe(rng)
-        import pandas as pd
-
-        write_csv(sub / "grains.csv", pd.DataFrame([g.row() for g in results]))
-        path = write_outlines(sub / "outlines.json", [outline_record(g) for g in results])
+        write_csv(sub / "grains.csv", pd.DataFrame(rows))
+        path = write_outlines(sub / "outlines.json",
+                              [o for o in run.outlines if o["sample"] == sample])
         outlines[rng] = _rel(ctx, path)
-        R = [g.roundness for g in results]
-        S = [g.sphericity for g in results]
-        reg = [g.regularity for g in results]
-        sr, ss, sg = _stats(R), _stats(S), _stats(reg)
+        R = [g["roundness"] for g in rows]
+        S = [g["sphericity"] for g in rows]
+        sr, ss = _stats(R), _stats(S)
+        sg = _stats([g["regularity"] for g in rows])
+        notes = [n for n in run.images if n["sample"] == sample]
         warnings = []
-        if len(results) < MIN_GRAINS:
-            warnings.append(f"{len(results)} grains < {MIN_GRAINS} (thesis sec. 4.3)")
-        ranges.append({"sieve_range": rng, "n": len(results), "px_per_mm": scale,
+        if len(rows) < MIN_GRAINS:
+            warnings.append(f"{len(rows)} grains < {MIN_GRAINS} (thesis sec. 4.3)")
+        ranges.append({"sieve_range": rng, "n": len(rows), "px_per_mm": spec.scale(rng),
                        "roundness_mean": sr["mean"], "roundness_std": sr["std"],
                        "roundness_ci95": sr["ci95"], "sphericity_mean": ss["mean"],
                        "sphericity_std": ss["std"], "sphericity_ci95": ss["ci95"],
                        "regularity_mean": sg["mean"], "regularity_ci95": sg["ci95"],
-                       "excluded_border": border, "excluded_specks": specks,
+                       "excluded_border": sum(n["excluded_border"] for n in notes),
+                       "excluded_specks": sum(n["excluded_specks"] for n in notes),
                        "warnings": warnings})
         grains[rng] = [[round(a, 4), round(b, 4)] for a, b in zip(R, S, strict=True)]
-        fig = chart_figure(R, S, title=f"{sand} {rng}")
-        fpath = save_figure(fig, sub / "chart.png", dpi=80)
-        figures.append({"path": _rel(ctx, fpath), "caption": f"{sand} {rng}: grains on the "
-                                                             "Krumbein-Sloss chart"})
+        fpath = save_figure(chart_figure(R, S, title=sample), sub / "chart.png", dpi=80)
+        figures.append({"path": _rel(ctx, fpath),
+                        "caption": f"{sample}: grains on the Krumbein-Sloss chart"})
     if not ranges:
         raise InputError(f"sand {sand!r}: no grain measured in any photo ("
                          + "; ".join(f"{f['file']}: {f['error']}" for f in failures[:3]) + ")",

@@ -8,6 +8,7 @@ import pytest
 from labkit.study import STUDY, ChainContext, Step, hash_path, run_chain
 
 CALLS = []
+INTERRUPT = set()  # sands whose "double" task raises KeyboardInterrupt (a user's Ctrl-C)
 
 
 def _file_inputs(ctx, sand):
@@ -22,6 +23,8 @@ def _sum_run(ctx, sand, upstream, workdir):
 
 
 def _double_run(ctx, sand, upstream, workdir):
+    if sand in INTERRUPT:
+        raise KeyboardInterrupt
     CALLS.append(("double", sand))
     (workdir / "double.txt").write_text("written by the step")
     return {"value": 2 * upstream["sum"]["total"]}
@@ -47,6 +50,7 @@ STEPS = [
 @pytest.fixture(autouse=True)
 def _reset():
     CALLS.clear()
+    INTERRUPT.clear()
 
 
 def _by(results):
@@ -107,17 +111,12 @@ def test_failure_in_one_sand_is_isolated_and_not_cached(two_sand_study, tmp_path
 def test_interrupted_chain_resumes_where_it_stopped(two_sand_study, tmp_path):
     ctx = ChainContext(two_sand_study, tmp_path / "out")
 
-    def interrupted(ctx, sand, upstream, workdir):
-        if sand == "B":
-            raise KeyboardInterrupt  # a user's Ctrl-C mid-study
-        return _double_run(ctx, sand, upstream, workdir)
-
-    steps = [STEPS[0], Step("double", "Double", interrupted, _no_inputs, needs=("sum",)),
-             STEPS[2]]
+    INTERRUPT.add("B")
     with pytest.raises(KeyboardInterrupt):
-        run_chain(ctx, steps, log=None)
+        run_chain(ctx, STEPS, log=None)
     assert CALLS == [("sum", "A"), ("sum", "B"), ("double", "A")]
     CALLS.clear()
+    INTERRUPT.clear()
     res = _by(run_chain(ctx, STEPS, log=None))
     assert CALLS == [("double", "B"), ("all", STUDY)]
     assert res[("double", "A")].status == "cached"
@@ -133,6 +132,21 @@ def test_corrupt_cache_record_is_recomputed(two_sand_study, tmp_path):
     assert res[("sum", "A")].status == "done"
     # same result, same key: downstream stays cached
     assert res[("double", "A")].status == "cached"
+
+
+def test_edited_step_code_is_rerun(two_sand_study, tmp_path):
+    ctx = ChainContext(two_sand_study, tmp_path / "out")
+    run_chain(ctx, STEPS, log=None)
+
+    def tripled(ctx, sand, upstream, workdir):
+        return {"value": 3 * upstream["sum"]["total"]}
+
+    steps = [STEPS[0], Step("double", "Double", tripled, _no_inputs, needs=("sum",)),
+             STEPS[2]]
+    res = _by(run_chain(ctx, steps, log=None))
+    # same inputs, new code: recomputed (3 x 6 = 18 per sand), the sum reused
+    assert res[("double", "A")].status == "done" and res[("double", "A")].data["value"] == 18
+    assert res[("sum", "A")].status == "cached"
 
 
 def test_step_that_needs_a_later_step_is_refused(two_sand_study, tmp_path):
