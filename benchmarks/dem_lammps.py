@@ -25,6 +25,7 @@ Run (from the repository root; needs ``lmp`` on PATH):
 import argparse
 import os
 import re
+import resource
 import shutil
 import subprocess
 import sys
@@ -94,6 +95,7 @@ def run_ours(datafile, steps, threads=1):
     sim.run(steps=1)                       # compile / load the kernel outside the timing
     ke = {}
     t0 = time.perf_counter()
+    c0 = time.process_time()
     done = 1
     for mark in (20_000, steps):
         if mark <= done:
@@ -102,23 +104,30 @@ def run_ours(datafile, steps, threads=1):
         done = mark
         ke[mark] = sim.translational_kinetic_energy()
     wall = time.perf_counter() - t0
-    return {"n": x.shape[0], "steps": steps - 1, "wall": wall, "ke20k": ke.get(20_000),
-            "rate": x.shape[0] * (steps - 1) / wall, "rebuilds": sim.rebuild_count()}
+    cpu = time.process_time() - c0
+    return {"n": x.shape[0], "steps": steps - 1, "wall": wall, "cpu": cpu,
+            "ke20k": ke.get(20_000), "rate": x.shape[0] * (steps - 1) / wall,
+            "rate_cpu": x.shape[0] * (steps - 1) / cpu, "rebuilds": sim.rebuild_count()}
 
 
 def run_lammps(workdir, n, steps):
     env = dict(os.environ, OMP_NUM_THREADS="1")
     cmd = ["lmp", "-var", "N", str(n), "-var", "steps", str(steps), "-in",
            os.path.join(PEERS, "bench_lammps.in"), "-log", "none"]
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     out = subprocess.run(cmd, cwd=workdir, env=env, capture_output=True, text=True,
                          check=True).stdout
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
     loop = float(re.search(r"Loop time of ([0-9.eE+-]+)", out).group(1))
     ke = None
     for ln in out.splitlines():
         p = ln.split()
         if len(p) >= 4 and p[0] == "20000" and p[1] == str(n):
             ke = float(p[2])
-    return {"n": n, "steps": steps, "wall": loop, "ke20k": ke, "rate": n * steps / loop}
+    # CPU time of the whole process (setup included), so its CPU rate is a slight underestimate
+    return {"n": n, "steps": steps, "wall": loop, "cpu": cpu, "ke20k": ke,
+            "rate": n * steps / loop, "rate_cpu": n * steps / cpu}
 
 
 def compile_time():
@@ -161,17 +170,23 @@ def main(argv=None):
                 work, n, steps)
             rows.append((n, ph, ours, two, lmp))
             line = (f"N={n:6d} {ph:10s} {steps:6d} steps | ours {ours['rate']:.3g} p-steps/s "
-                    f"({ours['wall']:.2f} s, {ours['rebuilds']} list builds)")
-            if two:
-                line += f" | 2 threads {two['rate']:.3g} (x{two['rate'] / ours['rate']:.2f})"
+                    f"({ours['wall']:.2f} s wall; {ours['rate_cpu']:.3g} per CPU-s; "
+                    f"{ours['rebuilds']} list builds)")
             if lmp:
-                line += (f" | LAMMPS {lmp['rate']:.3g} ({lmp['wall']:.2f} s) | ours/LAMMPS "
-                         f"{ours['rate'] / lmp['rate']:.2f}")
+                line += (f" | LAMMPS {lmp['rate']:.3g} ({lmp['wall']:.2f} s wall; "
+                         f"{lmp['rate_cpu']:.3g} per CPU-s) | ours/LAMMPS wall "
+                         f"{ours['rate'] / lmp['rate']:.2f}, "
+                         f"CPU {ours['rate_cpu'] / lmp['rate_cpu']:.2f}")
+            if two:
+                line += (f" | 2 threads {two['rate']:.3g} (wall speed-up "
+                         f"x{two['rate'] / ours['rate']:.2f})")
             print(line, flush=True)
             if lmp and lmp["ke20k"] and ours["ke20k"]:
                 dev = ours["ke20k"] / lmp["ke20k"] - 1
                 print(f"    KE at step 20000: ours {ours['ke20k']:.5g} J, LAMMPS "
                       f"{lmp['ke20k']:.5g} J ({100 * dev:+.2f} %)", flush=True)
+    print(f"load average at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores "
+          "(wall-clock rates are only comparable on an idle machine)")
     print("rerun: python benchmarks/dem_lammps.py " + " ".join(sys.argv[1:]))
     return rows
 
