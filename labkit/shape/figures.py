@@ -22,7 +22,7 @@ def _pt(x, y_up):
     return (int(round(x * _F)), int(round(-y_up * _F)))
 
 
-def annotate_image(image: np.ndarray, grains, max_side: int = 1600) -> np.ndarray:
+def annotate_image(image: np.ndarray, grains, max_side: int = 1600, excluded=()) -> np.ndarray:
     """Return an 8-bit BGR copy of ``image`` with every grain's circles drawn.
 
     Parameters
@@ -31,6 +31,8 @@ def annotate_image(image: np.ndarray, grains, max_side: int = 1600) -> np.ndarra
     grains : list of GrainResult (with geometry)
     max_side : int
         The figure is shrunk so that its longer side is at most this many pixels.
+    excluded : sequence of (reason, x, y, w, h)
+        Components left out (cut by the border): drawn as gray boxes.
     """
     import cv2
 
@@ -42,6 +44,12 @@ def annotate_image(image: np.ndarray, grains, max_side: int = 1600) -> np.ndarra
     if scale < 1.0:
         canvas = cv2.resize(canvas, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
     lw = max(1, int(round(2 * scale)))
+    for reason, x, y, w, h in excluded:
+        p0 = (int(x * scale), int(y * scale))
+        p1 = (int((x + w) * scale), int((y + h) * scale))
+        cv2.rectangle(canvas, p0, p1, (150, 150, 150), 1, cv2.LINE_AA)
+        cv2.putText(canvas, f"excluded: {reason}", (p0[0] + 3, max(p0[1] + 14, 14)),
+                    cv2.FONT_HERSHEY_SIMPLEX, 0.45, (150, 150, 150), 1, cv2.LINE_AA)
     for gr in grains:
         geo = gr.geometry
         if geo is None:
@@ -66,11 +74,11 @@ def annotate_image(image: np.ndarray, grains, max_side: int = 1600) -> np.ndarra
     return canvas
 
 
-def save_annotated(path, image: np.ndarray, grains, max_side: int = 1600):
+def save_annotated(path, image: np.ndarray, grains, max_side: int = 1600, excluded=()):
     """Write the annotated photo as PNG, atomically."""
     import cv2
 
-    canvas = annotate_image(image, grains, max_side=max_side)
+    canvas = annotate_image(image, grains, max_side=max_side, excluded=excluded)
     with atomic_path(path, suffix=".png") as tmp:
         if not cv2.imwrite(str(tmp), canvas):
             raise OSError(f"cannot write {path}")

@@ -303,6 +303,8 @@ class ImageResult:
     excluded_border: int
     excluded_specks: int
     failed_grains: int = 0
+    #: (reason, x, y, width, height) of components left out (see Segmentation.excluded)
+    excluded: tuple = ()
 
 
 def measure_image(image, px_per_mm: float, *, sample: str = "", image_name: str = "",
@@ -345,4 +347,5 @@ def measure_image(image, px_per_mm: float, *, sample: str = "", image_name: str 
                                        seed_xy=reg.seed_xy))
         except (ValueError, FloatingPointError, np.linalg.LinAlgError):
             failed += 1
-    return ImageResult(out, seg.polarity, seg.excluded_border, seg.excluded_specks, failed)
+    return ImageResult(out, seg.polarity, seg.excluded_border, seg.excluded_specks, failed,
+                       seg.excluded)

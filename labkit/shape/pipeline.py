@@ -142,7 +142,7 @@ def _work(task):
                        "excluded_specks": res.excluded_specks,
                        "failed_grains": res.failed_grains}
         if fig_path is not None:
-            save_annotated(fig_path, img, res.grains)
+            save_annotated(fig_path, img, res.grains, excluded=res.excluded)
             out["figure"] = str(fig_path)
     except InputError as exc:
         out["failure"] = {"sample": sample, "image": Path(path).name, "reason": str(exc)}

@@ -65,6 +65,9 @@ class Segmentation:
     excluded_border: int
     excluded_specks: int
     labels: np.ndarray = field(repr=False)
+    #: (reason, x, y, width, height) in pixels of each component left out ("border"; specks
+    #: are only counted)
+    excluded: tuple = ()
 
 
 def to_gray(image: np.ndarray) -> np.ndarray:
@@ -237,7 +240,7 @@ def segment_image(image: np.ndarray, *, min_grain_px: int = MIN_GRAIN_PX,
     raw = (fs > 0.5).astype(np.uint8)
     n, lab, stats, _ = cv2.connectedComponentsWithStats(raw, connectivity=8, ltype=cv2.CV_32S)
     H, W = raw.shape
-    grains, n_border, n_speck = [], 0, 0
+    grains, n_border, n_speck, excluded = [], 0, 0, []
     labels = np.zeros((H, W), np.int32)
     next_label = 1
     parts = []
@@ -254,6 +257,7 @@ def segment_image(image: np.ndarray, *, min_grain_px: int = MIN_GRAIN_PX,
             continue
         if sl[0].start == 0 or sl[1].start == 0 or sl[0].stop == H or sl[1].stop == W:
             n_border += 1
+            excluded.append(("border", x0, y0, w0, h0))
             continue
         sub, m = own.astype(int), 1
         if split_touching and _solidity(own) < SOLIDITY_SPLIT:
@@ -286,7 +290,7 @@ def segment_image(image: np.ndarray, *, min_grain_px: int = MIN_GRAIN_PX,
         rr, cc = np.unravel_index(int(np.argmax(edt)), edt.shape)
         grains.append(GrainRegion(fld, level, (r0, c0), cut, (float(c0 + cc), -float(r0 + rr)),
                                   was_split, area))
-    return Segmentation(grains, polarity, n_border, n_speck, labels)
+    return Segmentation(grains, polarity, n_border, n_speck, labels, tuple(excluded))
 
 
 def _disk(r: int):
