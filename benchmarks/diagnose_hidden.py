@@ -20,6 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from labkit.fileio import write_csv  # noqa: E402
 from labkit.validation.engine import DemPredictor  # noqa: E402
 from labkit.validation.hidden import (  # noqa: E402
+    HiddenCase,
     run_hidden,
     standard_cases,
     standard_design,
@@ -33,7 +34,9 @@ from labkit.validation.synth import synthesize  # noqa: E402
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", default="1,2", help="DEM seeds per row (comma list)")
-    ap.add_argument("--count", type=int, default=120, help="grains per pour")
+    ap.add_argument("--count", type=int, default=150, help="grains per pour")
+    ap.add_argument("--no-user", action="store_true",
+                    help="skip the case of an effect outside the candidates")
     ap.add_argument("--noise", type=float, default=0.5, help="measurement noise, deg")
     ap.add_argument("--store", default="out/bench_hidden/runs.sqlite", help="run store")
     ap.add_argument("--workers", type=int, default=None, help="local processes")
@@ -43,19 +46,29 @@ def main(argv=None):
     seeds = tuple(int(s) for s in args.seeds.split(","))
     setup = {"preset": "quick", "particle_count": args.count}
     predict = DemPredictor(store=args.store, workers=args.workers, progress=True)
-    model = standard_model(setup, seeds=seeds)
+    model = standard_model(setup, seeds=seeds, probes={"cohesion": 1e-3})
     t0 = time.perf_counter()
     results = []
-    for case in standard_cases(setup, seeds=seeds):
+    cases = standard_cases(setup, seeds=seeds, rolling=0.2, base_glass=0.1, cohesion=3e-3)
+    if not args.no_user:
+        register_liquid_bridge()
+        cases.append(HiddenCase("user liquid bridge", standard_truth(
+            setup, seeds=seeds, lookup={"humidity": {
+                "humid": {"effects.bench_liquid_bridge.pull_off": 4e-6}, "dry": {}}}),
+            "unexplained"))
+    in_process = DemPredictor(store=args.store, workers=1, progress=False)
+    for case in cases:
         t = time.perf_counter()
         r = run_hidden(predict, model, standard_design(), case, noise_deg=args.noise,
-                       noise_seed=11)
+                       noise_seed=11, truth_predict=in_process
+                       if case.hidden == "unexplained" else None)
         results.append(r)
         print(r.line(), f"[{time.perf_counter() - t:.0f} s]", flush=True)
     print(f"\n{'case':<22s} {'verdict':<18s} {'first':<20s} {'strength fit / truth':<28s}"
           f" {'RMSE before':>11s} {'after':>6s}")
     for r in results:
-        st = "-" if r.truth_value is None else f"{_v(r.strength_fitted)} / {_v(r.truth_value)}"
+        st = ("-" if r.truth_value is None
+              else f"{_v(r.strength_fitted)} / {_v(r.truth_value)}")
         after = "-" if r.rmse_after is None else f"{r.rmse_after:.2f}"
         print(f"{r.case:<22s} {r.verdict:<18s} {r.ranking[0]:<20s} {st:<28s}"
               f" {r.rmse_before:11.2f} {after:>6s}  {'ok' if r.passed else 'FAIL'}")
@@ -66,6 +79,37 @@ def main(argv=None):
     if args.write_sample:
         write_sample(Path(args.write_sample), predict, setup, seeds, args.noise)
     return 0 if all(r.passed for r in results) else 1
+
+
+def register_liquid_bridge():
+    """A user-written effect outside the candidates (registered only here): a constant
+    grain-grain pull-off force while in contact, switched on for humid tests."""
+    import numpy as np
+    from numba import njit
+
+    import dem
+    from dem.effects import Effect
+
+    if "bench_liquid_bridge" in dem.available_effects():
+        return
+
+    @njit(cache=False)
+    def bridge(p, h, k, hb, ov, nx, ny, vn, vt, wi, wj, ri, rj, reff, meff,
+               m_i, I_i, m_j, I_j, kn, fn, fs, mu, dt, is_wall):
+        if is_wall == 1:
+            return 0.0, 0.0, 0.0, 0.0
+        return -p[0], 0.0, 0.0, 0.0
+
+    @dem.register_effect
+    class LiquidBridge(Effect):
+        name = "bench_liquid_bridge"
+        doc = "constant grain-grain pull-off pull_off (N) while in contact (benchmark)"
+        kind = "contact"
+        kernel = bridge
+        defaults = {"pull_off": None}
+
+        def pack(self, sim):
+            return np.array([float(self.params["pull_off"])])
 
 
 def _v(x):

@@ -34,8 +34,9 @@ def run(args) -> int:
     d = result.diagnosis
     write_csv(out / "diagnosis.csv", d.table())
     write_json(out / "diagnosis.json", {**d.to_dict(), "calibration": result.summary()})
+    stats = predict.stats() if hasattr(predict, "stats") else {}
     if args.json:
-        emit_json({**d.to_dict(), "calibration": result.summary()})
+        emit_json({**d.to_dict(), "calibration": result.summary(), **stats})
     else:
         s = result.summary()
         print(f"calibrated: RMSE {s['rmse_deg']:.2f} deg, chi2 {s['chi2']:.1f} on {s['dof']} dof")

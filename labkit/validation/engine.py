@@ -7,13 +7,16 @@ and the diagnosis see a plain callable (:data:`labkit.validation.fit.Predictor`)
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from labkit.errors import ComputationError, InputError
 
-__all__ = ["DemPredictor", "dem_predictor"]
+__all__ = ["DemPredictor", "dem_predictor", "RETRY_SEED_STEP"]
+
+#: Offset of the seeds that replace a run the engine could not finish.
+RETRY_SEED_STEP = 100_003
 
 
 @dataclass
@@ -33,6 +36,12 @@ class DemPredictor:
     progress : bool
         Progress bar over runs (stderr).
 
+    retries : int
+        A run the engine cannot finish (an instability) is replaced by the same
+        configuration with seed ``seed + RETRY_SEED_STEP * k``, k = 1..retries; each
+        replacement is listed in ``substitutions`` (and so in the report). With none
+        left, the predictor raises :class:`ComputationError`.
+
     Attributes ``runs_new``, ``runs_cached`` and ``wall_s`` count what it did.
     """
 
@@ -40,9 +49,11 @@ class DemPredictor:
     scheduler: object = None
     workers: int | None = None
     progress: bool = True
+    retries: int = 2
     runs_new: int = 0
     runs_cached: int = 0
     wall_s: float = 0.0
+    substitutions: list = field(default_factory=list)
 
     def __call__(self, configs, seeds) -> np.ndarray:
         from labkit.simulate.config import ReposeConfig
@@ -56,8 +67,15 @@ class DemPredictor:
                 raise InputError(f"configuration of row {i + 1}: {exc.message}",
                                  field=exc.field) from None
         t0 = time.perf_counter()
-        runs = run_many(cfgs, list(seeds), scheduler=self.scheduler, store=self.store,
-                        progress=self.progress, workers=self.workers)
+        seeds = [int(x) for x in seeds]
+        try:
+            runs = run_many(cfgs, seeds, scheduler=self.scheduler, store=self.store,
+                            progress=self.progress, workers=self.workers)
+        except ComputationError:
+            if self.store is None:
+                raise
+            # the finished runs are in the store; redo the failed ones with other seeds
+            runs = [self._one(c, sd) for c in cfgs for sd in seeds]
         self.wall_s += time.perf_counter() - t0
         for r in runs:
             if r.cached:
@@ -73,9 +91,27 @@ class DemPredictor:
                                    + "; ".join(run.warnings))
         return out
 
+    def _one(self, cfg, seed):
+        from labkit.simulate.runner import run_many
+
+        last = None
+        for k in range(self.retries + 1):
+            s = seed + RETRY_SEED_STEP * k
+            try:
+                (run,) = run_many([cfg], [s], scheduler=self.scheduler, store=self.store,
+                                  progress=False, workers=1)
+            except ComputationError as exc:
+                last = exc
+                continue
+            if k:
+                self.substitutions.append(f"{cfg.label()} seed {seed} -> {s} ({last})")
+            return run
+        raise ComputationError(f"{cfg.label()} seed {seed}: no run finished after "
+                               f"{self.retries} other seeds: {last}")
+
     def stats(self) -> dict:
         return {"runs_new": self.runs_new, "runs_cached": self.runs_cached,
-                "dem_wall_s": self.wall_s}
+                "dem_wall_s": self.wall_s, "substituted_runs": list(self.substitutions)}
 
 
 def _clean(flat: dict) -> dict:

@@ -62,6 +62,7 @@ class HiddenResult:
     strength_fitted: object = None
     truth_value: object = None
     follows: str | None = None
+    noise_floor_deg: float | None = None
     failures: tuple = field(default=())
 
     @property
@@ -72,7 +73,8 @@ class HiddenResult:
         s = (f"{self.case:<22s} verdict={self.verdict!r:<20s} ranking={list(self.ranking)}"
              f" RMSE before {self.rmse_before:.2f}")
         if self.rmse_after is not None:
-            s += f" after {self.rmse_after:.2f} (noise {self.noise_deg:.2f})"
+            s += (f" after {self.rmse_after:.2f} (noise {self.noise_deg:.2f}, floor with "
+                  f"seed scatter {self.noise_floor_deg:.2f})")
         if self.truth_value is not None:
             s += (f" strength diagnosed {_fmt(self.strength_diagnosed)} fitted "
                   f"{_fmt(self.strength_fitted)} truth {_fmt(self.truth_value)}")
@@ -145,13 +147,17 @@ def run_hidden(predict, model: ModelFile, design: pd.DataFrame, case: HiddenCase
         else:
             fitted = {str(lv): p.get(f"{cr.param}[{lv}]", math.nan) for lv in cr.levels}
         rmse1 = metrics(table.y, after.calibration.predicted)["rmse_deg"]
+        # what a perfect model would still show: the noise plus the scatter of the seed
+        # means of the truth and of the model (independent when runs decorrelate)
+        mse = float(after.calibration.model_se.mean())
+        floor = math.sqrt(noise_deg**2 + 2 * mse**2)
         if not _rel_ok(fitted, case.truth_value):
             failures.append(f"fitted strength {_fmt(fitted)} not within "
                             f"{100 * STRENGTH_TOLERANCE:.0f} % of {_fmt(case.truth_value)}")
         if rmse1 > RMSE_FACTOR * noise_deg:
             failures.append(f"RMSE after {rmse1:.2f} > {RMSE_FACTOR} x noise {noise_deg}")
         out.update(rmse_after=rmse1, strength_diagnosed=diag, strength_fitted=fitted,
-                   truth_value=case.truth_value)
+                   truth_value=case.truth_value, noise_floor_deg=floor)
     return HiddenResult(**out, failures=tuple(failures))
 
 
@@ -172,7 +178,7 @@ D50_MM = {"No.16-No.40": 0.8, "No.30-No.50": 0.45}
 def standard_design() -> pd.DataFrame:
     """The 8-test design (conditions only)."""
     rows = []
-    for bpc in (1, 4):
+    for bpc in (2, 4):
         for mat in ("glass", "rubber"):
             for sieve in ("No.16-No.40", "No.30-No.50"):
                 sign = ((bpc == 4) == (mat == "rubber")) == (sieve == "No.30-No.50")

@@ -1,4 +1,4 @@
-"""Issue 8's hidden-effect checks on quick-preset DEM runs.
+"""Issue 8's hidden-effect checks on quick-preset DEM runs (marked slow: see below).
 
 One 8-test design (labkit.validation.hidden.standard_design: shape, base plate, grain
 size and humidity varied independently) serves every case. The base model's first
@@ -10,6 +10,14 @@ strength must be within 30 % of the truth and the RMSE after adding it at most 1
 noise; with no hidden effect it must say "no effect needed"; with an effect written and
 registered only here (a humidity-gated liquid bridge, outside the candidates) it must say
 "unexplained".
+
+Why slow: at the quick preset a pile of 150 grains has a seed-to-seed spread of 3-6 deg
+in the measured angle, and runs with different parameters do not stay correlated (the
+pour is chaotic), so common random numbers do not cancel it. The criteria need the
+model's per-row noise well below the effects (and the RMSE criterion below 0.75 deg),
+i.e. many seeds per row: far beyond the ~5 min CI share. Run with
+``pytest -m slow tests/labkit/validation/test_hidden_dem.py`` (hours on 2 cores with
+SEEDS below) or ``python benchmarks/diagnose_hidden.py``.
 """
 
 import math
@@ -28,9 +36,10 @@ from labkit.validation.hidden import (
     standard_truth,
 )
 
-# Small pours so that the whole module fits its CI share (~5 min on 2 cores).
-SETUP = {"preset": "quick", "particle_count": 120}
-SEEDS = (1, 2)
+pytestmark = pytest.mark.slow
+
+SETUP = {"preset": "quick", "particle_count": 150}
+SEEDS = tuple(range(1, 17))
 NOISE = 0.5
 
 
@@ -40,12 +49,13 @@ def dem_predict(tmp_path_factory):
     return DemPredictor(store=str(store), workers=2, progress=False)
 
 
-CASES = {c.name: c for c in standard_cases(SETUP, seeds=SEEDS)}
+CASES = {c.name: c for c in standard_cases(SETUP, seeds=SEEDS, rolling=0.2, base_glass=0.1,
+                                           cohesion=3e-3)}
 
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_hidden_effect_is_diagnosed(dem_predict, name):
-    model = standard_model(SETUP, seeds=SEEDS)
+    model = standard_model(SETUP, seeds=SEEDS, probes={"cohesion": 1e-3})
     res = run_hidden(dem_predict, model, standard_design(), CASES[name], noise_deg=NOISE,
                      noise_seed=11, base_iter=1, after_iter=3)
     print(res.line())
