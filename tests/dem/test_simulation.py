@@ -137,3 +137,12 @@ def test_remove_balls_and_clumps_keeps_the_rest_running():
     assert (nb, nc) == (0, 1) and sim.n_balls == 28
     sim.run(steps=2000)
     assert np.all(np.isfinite(sim.snapshot().y))
+
+
+def test_progress_bar_reports_simulated_time(capsys):
+    sim = dem.Simulation(contact="linear", gravity=(0.0, -9.81), dt=1e-5)
+    m = sim.add_material("g", density=2650.0, kn=1e5, ks=1e5)
+    sim.add_balls([0.0], [0.0], [1e-3], material=m)
+    sim.run(steps=3000, check_every=1000, progress=True)
+    err = capsys.readouterr().err
+    assert "3000/3000" in err and "t=0.03 s" in err and "steps/s" in err
