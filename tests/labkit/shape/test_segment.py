@@ -94,3 +94,14 @@ def test_faint_shadows_do_not_move_the_outline(dark):
     assert len(m) == 1
     assert m[0].roundness == pytest.approx(0.3, abs=0.02)
     assert m[0].sphericity == pytest.approx(g.sphericity, abs=0.003)
+
+
+def test_a_waisted_grain_is_not_split_but_two_touching_grains_are():
+    # two discs of r = 40 whose centres are 40 apart make one peanut-shaped grain: its
+    # waist half-width is 40 sin(60 deg) = 34.6 >= 0.7 x 40, so it stays whole ...
+    peanut = render_photo([disc(40.0), disc(40.0)], [(130, 120), (170, 120)], (240, 300))
+    res = measure_image(peanut.image, 1.0)
+    assert len(res.grains) == 1 and not res.grains[0].split
+    # ... while centres 78 apart leave a waist of sqrt(40^2 - 39^2) = 8.9 < 28: two grains
+    pair = render_photo([disc(40.0), disc(40.0)], [(110, 120), (188, 120)], (240, 300))
+    assert len(measure_image(pair.image, 1.0).grains) == 2

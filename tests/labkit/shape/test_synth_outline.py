@@ -60,3 +60,16 @@ def test_measure_outline_does_not_depend_on_start_point_or_direction():
         assert m.sphericity == pytest.approx(ref.sphericity, abs=1e-4)
     m = measure_outline(g.outline[::-1])  # clockwise input
     assert m.roundness == pytest.approx(ref.roundness, abs=2e-3)
+
+
+@pytest.mark.parametrize("scale,angle,shift", [(0.01, 0.3, (5.0, -2.0)), (100.0, 2.1, (1e3, 4e3)),
+                                               (1.0, -0.7, (0.0, 0.0))])
+def test_measure_outline_is_invariant_to_similarity_transforms(scale, angle, shift):
+    g = grain_outline_for(0.45, 0.7)
+    ref = measure_outline(g.outline)
+    c, s = math.cos(angle), math.sin(angle)
+    xy = scale * g.outline @ np.array([[c, s], [-s, c]]) + shift
+    m = measure_outline(xy)
+    assert m.roundness == pytest.approx(ref.roundness, abs=0.005)
+    assert m.sphericity == pytest.approx(ref.sphericity, abs=2e-4)
+    assert m.inscribed_radius_mm == pytest.approx(scale * ref.inscribed_radius_mm, rel=1e-3)
