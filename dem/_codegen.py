@@ -264,6 +264,25 @@ def _cache_dir():
 
 
 _LOADED = {}
+_DEPS = {}
+
+
+def _deps_hash(paths):
+    """Hash of the source files a composed kernel calls into.
+
+    Numba's cache checks only the caller's own file, so a changed callee (a contact law, the
+    integrator, an effect) must change the generated file, or a stale kernel would load.
+    """
+    h = hashlib.sha1()
+    for p in sorted(set(paths)):
+        if p not in _DEPS:
+            try:
+                with open(p, "rb") as f:
+                    _DEPS[p] = hashlib.sha1(f.read()).hexdigest()
+            except OSError:
+                _DEPS[p] = "missing"
+        h.update(_DEPS[p].encode())
+    return h.hexdigest()[:16]
 
 
 def _indent(lines, n):
@@ -317,6 +336,14 @@ def compose(law, effects, threads):
                 "fx[0, i] += b0", "fy[0, i] += b1", "mz[0, i] += b2",
             ]
     parallel = threads > 1
+    here = os.path.dirname(os.path.abspath(__file__))
+    deps = [os.path.join(here, f) for f in ("_codegen.py", "contact_laws.py", "integration.py",
+                                            "neighbours.py")]
+    for spec, _ in effects:
+        mod = sys.modules.get(spec.kernel_path.split(":")[0])
+        if mod is not None and getattr(mod, "__file__", None):
+            deps.append(mod.__file__)
+    imports.append(f"# dependencies {_deps_hash(deps)}")
     src = _TEMPLATE.format(
         key="",
         law={"hertz": "normal_hertz", "linear": "normal_linear"}[law],
