@@ -69,10 +69,11 @@ def add_model_options(p, *, sand_many: bool = False) -> None:
                         "(repeatable)")
 
 
-def add_run_options(p) -> None:
+def add_run_options(p, default_seeds: int = 3) -> None:
     """How the runs are run: seeds, pool or cluster, store."""
-    p.add_argument("--seeds", type=int, default=3,
-                   help="number of seeds per configuration (seeds 0..N-1; default 3)")
+    p.add_argument("--seeds", type=int, default=default_seeds,
+                   help=f"number of seeds per configuration (seeds 0..N-1; default "
+                        f"{default_seeds})")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="Dask scheduler address (tcp://host:8786): run on that cluster "
                         "instead of the local process pool")
@@ -202,9 +203,9 @@ def register(subparsers) -> None:
                    help="sweep any dotted parameter too, e.g. "
                         "effects.rolling_resistance.mu_r=0,0.05,0.1 (repeatable)")
     add_model_options(s, sand_many=True)
-    add_run_options(s)
+    add_run_options(s, default_seeds=1)
     add_common_options(s, default_out="out/dem_sweep")
-    s.set_defaults(func=run_sweep_cmd, seeds=1)
+    s.set_defaults(func=run_sweep_cmd)
 
 
 def _write_vtk(run, stem: Path) -> str | None:
