@@ -3,6 +3,7 @@ diagnosis's ranking, the fitted strength against the truth and the RMSE before/a
 
 Run:  python benchmarks/diagnose_hidden.py [--seeds 1,2] [--count 120] [--store PATH]
       [--write-sample samples/hidden]
+      python benchmarks/diagnose_hidden.py --sample-only samples/hidden
 
 ``--write-sample DIR`` also writes the shipped hidden-effect example (measurements,
 model, design) from one of the truths below; the truth itself is only in this script.
@@ -40,6 +41,8 @@ def main(argv=None):
     ap.add_argument("--noise", type=float, default=0.5, help="measurement noise, deg")
     ap.add_argument("--store", default="out/bench_hidden/runs.sqlite", help="run store")
     ap.add_argument("--workers", type=int, default=None, help="local processes")
+    ap.add_argument("--after-iter", type=int, default=3,
+                    help="Gauss-Newton steps after adding the effect")
     ap.add_argument("--write-sample", default=None, metavar="DIR",
                     help="also write the shipped hidden-effect sample into DIR")
     args = ap.parse_args(argv)
@@ -60,7 +63,7 @@ def main(argv=None):
     for case in cases:
         t = time.perf_counter()
         r = run_hidden(predict, model, standard_design(), case, noise_deg=args.noise,
-                       noise_seed=11, truth_predict=in_process
+                       noise_seed=11, after_iter=args.after_iter, truth_predict=in_process
                        if case.hidden == "unexplained" else None)
         results.append(r)
         print(r.line(), f"[{time.perf_counter() - t:.0f} s]", flush=True)
@@ -79,6 +82,19 @@ def main(argv=None):
     if args.write_sample:
         write_sample(Path(args.write_sample), predict, setup, seeds, args.noise)
     return 0 if all(r.passed for r in results) else 1
+
+
+def sample_main(argv=None):
+    """Only write the shipped sample (``--sample-only DIR``)."""
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--sample-only", required=True)
+    ap.add_argument("--count", type=int, default=150)
+    ap.add_argument("--store", default="out/bench_hidden/runs.sqlite")
+    args = ap.parse_args(argv)
+    setup = {"preset": "quick", "particle_count": args.count}
+    predict = DemPredictor(store=args.store, workers=2, progress=True)
+    write_sample(Path(args.sample_only), predict, setup, (1, 2), 0.5)
+    return 0
 
 
 def register_liquid_bridge():
@@ -120,15 +136,17 @@ def _v(x):
 
 def write_sample(out: Path, predict, setup, seeds, noise):
     """The shipped example: its truth (one effect the model lacks) stays here."""
-    truth = standard_truth(setup, seeds=seeds, friction=0.55,
-                           effects={"rolling_resistance": {"mu_r": 0.15}})
+    seeds = seeds[:2]
+    truth = standard_truth(setup, seeds=seeds, friction=0.55, lookup={"base_material": {
+        "glass": {"base_friction": 0.12}, "rubber": {}}})
     design = standard_design()
     meas = synthesize(predict, truth, design, noise_deg=noise, seed=2026)
     write_csv(out / "design.csv", design)
     write_csv(out / "measurements.csv", meas)
-    write_model(standard_model(setup, seeds=seeds), out / "model.toml")
+    write_model(standard_model(setup, seeds=seeds, probes={"cohesion": 1e-3}),
+                out / "model.toml")
     print(f"wrote {out}/design.csv, measurements.csv, model.toml")
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(sample_main() if "--sample-only" in sys.argv else main())
