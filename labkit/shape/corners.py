@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from labkit.shape._kernels import fit_circle_kernel
-from labkit.shape.contour import curvature_closed
+from labkit.shape.contour import curvature_closed, smooth_closed
 from labkit.shape.geometry import Circle
 
 __all__ = ["Corner", "corner_circles", "roundness_from_corners",
@@ -65,6 +65,8 @@ MIN_FRAGMENT_TURN = 0.2
 #: before the final fit (1 is the geometric estimate; 1.5 also drops the blurred tangent
 #: transition, chosen on synthetic photos: bias +0.003 at 70 px instead of +0.005).
 TRIM = 1.5
+#: The fit tolerance is at least this many times the outline's roughness (see the code).
+NOISE_FACTOR = 2.0
 #: A corner's arc starts this long on each side of its curvature peak (fraction of r_in).
 MIN_HALF_ARC = 0.04
 
@@ -126,6 +128,16 @@ def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
     cand = np.nonzero((kap > thr) & (kap >= left) & (kap > right))[0]
     cand = cand[np.argsort(-kap[cand])]
     tol = max(FIT_TOLERANCE * r_in, FIT_TOLERANCE_PX if noise is None else noise)
+    if NOISE_FACTOR > 0:
+        # a rough outline (textured grain, poor edge) widens the tolerance: its roughness is
+        # the robust spread of its distance from the corner-finding curve
+        # (on the flatter stretches, where smoothing does not move a clean outline)
+        sm = smooth_closed(xy, CURVATURE_SMOOTHING * r_in / ds)
+        d = np.hypot(*(xy - sm).T)
+        flat = np.abs(kap) < 0.5 / r_in
+        if flat.sum() > 0.2 * n:
+            d = d[flat]
+        tol = max(tol, NOISE_FACTOR * 1.4826 * float(np.median(d)))
     taken = np.zeros(n, bool)
     m0 = max(int(np.ceil(MIN_HALF_ARC * r_in / ds)), 2)
     w = max(int(round(max(RESIDUAL_WINDOW * r_in, RESIDUAL_WINDOW_PX) / ds)), 1)

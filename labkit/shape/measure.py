@@ -41,10 +41,11 @@ __all__ = ["GrainResult", "GrainGeometry", "ImageResult", "CSV_FIELDS", "measure
            "measure_image", "measure_mask",
            "measure_outline", "OUTLINE_SMOOTHING", "OUTLINE_SMOOTHING_PX"]
 
-#: Light smoothing of the outline before any measure (std. dev. along the curve), as a
-#: fraction of the equivalent radius ...
-OUTLINE_SMOOTHING = 0.006
-#: ... and not below this many pixels (removes the pixel-scale noise of the contour).
+#: Smoothing of the outline before its corners are found (std. dev. along the curve), as
+#: a fraction of the equivalent radius (surface roughness is not corners) ...
+OUTLINE_SMOOTHING = 0.025
+#: ... and not below this many pixels, the smoothing of the outline whose sizes give S
+#: (removes the pixel-scale noise of the contour).
 OUTLINE_SMOOTHING_PX = 1.2
 #: Gaussian blur of a binary mask before its 0.5 iso-line is taken (pixels).
 MASK_BLUR_PX = 1.5
@@ -135,11 +136,14 @@ def measure_contour(xy_px: np.ndarray, px_per_mm: float, *, sample: str = "", im
     ds = r_eq / POINTS_PER_RADIUS
     pts, cut_rs = _resample_with_flags(raw, ds, cut)
     ds = polygon_perimeter(pts) / len(pts)
+    # sizes (S, area, perimeter) from an outline smoothed only at the pixel scale; corners
+    # from one smoothed at the grain's scale too, which removes surface roughness
+    c1 = smooth_closed(pts, OUTLINE_SMOOTHING_PX / ds)
     sigma = max(OUTLINE_SMOOTHING * r_eq, OUTLINE_SMOOTHING_PX)
-    c1 = smooth_closed(pts, sigma / ds)
+    c_r = c1 if sigma <= OUTLINE_SMOOTHING_PX else smooth_closed(pts, sigma / ds)
     ins = largest_inscribed_circle(c1, seed_xy=None if seed_xy is None else [seed_xy])
     circ = minimum_enclosing_circle(c1)
-    corners = corner_circles(c1, ds, ins.r, cut=cut_rs, noise=noise_px)
+    corners = corner_circles(c_r, ds, ins.r, cut=cut_rs, noise=noise_px)
     R = roundness_from_corners(corners, ins.r)
     area = polygon_area(c1)
     perim = polygon_perimeter(c1)

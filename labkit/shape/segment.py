@@ -36,6 +36,10 @@ DENOISE_PX = 1.0
 #: Split two parts of a component when neck half-width < NECK_RATIO x the smaller
 #: part's largest distance-transform value.
 NECK_RATIO = 0.7
+#: Depth (pixels) of the grain interior whose level is carried to the edge ...
+INNER_PX = 4
+#: ... by a normalised Gaussian convolution of this width (pixels; 0: one level per grain).
+LOCAL_LEVEL_PX = 4.0
 #: Components with fewer pixels than this are specks (default; ``min_grain_px``).
 MIN_GRAIN_PX = 300
 #: Components with solidity (area / convex-hull area) above this are not tested for
@@ -279,12 +283,25 @@ def segment_image(image: np.ndarray, *, min_grain_px: int = MIN_GRAIN_PX,
         other = (L > 0) & ~own
         near = _dilate(own, 3)
         fcrop = f[r0:r1, c0:c1]
-        fld = np.where(near & ~other, fs[r0:r1, c0:c1], 0.0)
-        inner = _erode(own, 3)
+        fscrop = fs[r0:r1, c0:c1]
+        inner = _erode(own, INNER_PX)
         fg = float(np.median(fcrop[inner])) if inner.sum() > 10 else 1.0
         ring = _dilate(own, 8) & ~near & ~_dilate(L > 0, 3)
         bg = float(np.median(fcrop[ring])) if ring.sum() > 10 else 0.0
-        level = 0.5 * (fg + bg)
+        if LOCAL_LEVEL_PX > 0 and inner.sum() > 10:
+            # the grain's own level next to each edge point (texture, uneven colour): the
+            # interior's level carried outwards by normalised convolution, so the edge is
+            # taken half-way between the local grain level and the background
+            w = cv2.GaussianBlur(inner.astype(np.float32), (0, 0), LOCAL_LEVEL_PX)
+            v = cv2.GaussianBlur(np.where(inner, fscrop, 0).astype(np.float32), (0, 0),
+                                 LOCAL_LEVEL_PX)
+            local = np.where(w > 0.02, v / np.maximum(w, 1e-6), fg)
+            local = np.clip(local, bg + 0.25 * (fg - bg), None)
+            fld = np.where(near & ~other, (fscrop - bg) / (local - bg), 0.0)
+            level = 0.5
+        else:
+            fld = np.where(near & ~other, fscrop, 0.0)
+            level = 0.5 * (fg + bg)
         cut = _dilate(other, 2) if was_split else np.zeros_like(own)
         edt = cv2.distanceTransform(own.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
         rr, cc = np.unravel_index(int(np.argmax(edt)), edt.shape)

@@ -375,7 +375,7 @@ class Photo:
 def render_photo(grains, positions, shape=(1000, 1400), *, angles=None, blur_px=1.2,
                  noise=0.02, light_gradient=0.25, dark_on_light=True, bit_depth=8,
                  color=False, contrast=0.55, shadow=0.0, shadow_offset=(5.0, 7.0),
-                 shadow_blur=6.0, seed=0, supersample=4) -> Photo:
+                 shadow_blur=6.0, texture=0.0, seed=0, supersample=4) -> Photo:
     """Render grains (outlines in pixels, x right y up, about their centroid) into a photo.
 
     Parameters
@@ -400,6 +400,9 @@ def render_photo(grains, positions, shape=(1000, 1400), *, angles=None, blur_px=
     shadow : float
         Depth of a soft shadow cast beside each grain (offset ``shadow_offset`` px, blurred
         by ``shadow_blur`` px), as a fraction of ``contrast``; it always darkens.
+    texture : float
+        Mottling inside the grains (a smooth random field of 4 px correlation length), its
+        standard deviation as a fraction of ``contrast``.
     """
     import cv2
     from scipy import ndimage
@@ -445,6 +448,10 @@ def render_photo(grains, positions, shape=(1000, 1400), *, angles=None, blur_px=
         - 0.5 * light_gradient * (u * u + v * v)
     bg, fg = (0.8, 0.8 - contrast) if dark_on_light else (0.15, 0.15 + contrast)
     img = bg + (fg - bg) * cover
+    if texture > 0:
+        tex = ndimage.gaussian_filter(rng.normal(0.0, 1.0, cover.shape).astype(np.float32), 4.0)
+        tex *= texture * contrast / max(float(tex.std()), 1e-12)
+        img = img + tex * cover
     if shadow > 0:
         sh = ndimage.shift(cover, (shadow_offset[1], shadow_offset[0]), order=1)
         sh = ndimage.gaussian_filter(sh, shadow_blur)
@@ -459,7 +466,7 @@ def render_photo(grains, positions, shape=(1000, 1400), *, angles=None, blur_px=
         img = np.clip(img[..., None] * tint, 0, full).astype(img.dtype)
     params = {"shape": list(shape), "blur_px": blur_px, "noise": noise,
               "light_gradient": light_gradient, "dark_on_light": dark_on_light,
-              "shadow": shadow,
+              "shadow": shadow, "texture": texture,
               "bit_depth": bit_depth, "color": color, "contrast": contrast, "seed": seed}
     return Photo(img, truth, params)
 

@@ -77,3 +77,14 @@ def test_roundness_does_not_change_with_resolution():
         R.append(measure_image(p.image, 10.0).grains[0].roundness)
     assert max(R) - min(R) <= 0.03
     assert np.mean(R) == pytest.approx(0.35, abs=0.02)
+
+
+def test_mottled_grains_at_70_px():
+    # grain interiors mottled with a smooth random field of std 10 % of the contrast: the
+    # outline gets rough at the texture's scale, which is roughness, not corners
+    photos = [random_photo(7300 + i, inscribed_px=72.0, texture=0.1, dark_on_light=i % 2 == 0)
+              for i in range(3)]
+    eR, eS, _ = _errors(photos)
+    assert np.abs(eR).mean() <= 0.03
+    assert abs(eR.mean()) <= 0.02
+    assert np.abs(eS).mean() <= 0.004
