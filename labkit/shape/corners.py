@@ -12,7 +12,14 @@ inscribed radius. It differs where that method is known to be weak:
   independently, while the points stay within a tolerance of one circle (so a corner
   that is a whole half circle, as at a stadium's end, is found whole, and a corner is not
   merged with the straight sides next to it);
-* a corner circle may reach, and is capped at, the inscribed radius (a disc gives R = 1).
+* a corner circle may reach, and is capped at, the inscribed radius (a disc gives R = 1);
+* the outline is smoothed at a fraction of the grain's size before corners are sought
+  (surface roughness and texture are the third scale of shape, not corners), and the
+  fit tolerance widens with the outline's measured roughness;
+* the grown arc's ends, where the tangent sides leave the circle by less than the
+  tolerance, are trimmed before the final fit, which removes the radius bias of a
+  tolerance-based fit; arcs split by one noisy point are merged, slivers dropped;
+* corners touching an artificial cut (watershed split of touching grains) are excluded.
 
 Constants below are the method's only parameters; they are relative to r_inscribed.
 
