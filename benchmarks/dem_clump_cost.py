@@ -5,7 +5,7 @@ as free balls or as clumps of k overlapping members (a row, spacing 0.6 r), drop
 and run for a fixed number of steps. Prints CPU seconds per step, per member-ball-step and per
 clump-step. CPU time (not wall time) because the machine is shared.
 
-Run: python benchmarks/dem_clump_cost.py [--members 2000] [--steps 5000] [--k 1 2 4 8]
+Run: python benchmarks/dem_clump_cost.py [--members 2000] [--steps 30000] [--k 1 2 4 8]
 """
 
 import argparse
@@ -48,7 +48,7 @@ def build(k, members, r=0.5e-3, seed=0):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--members", type=int, default=2000, help="member disks in total")
-    ap.add_argument("--steps", type=int, default=5000, help="steps timed per case")
+    ap.add_argument("--steps", type=int, default=30000, help="steps timed per case")
     ap.add_argument("--k", type=int, nargs="+", default=[1, 2, 4, 8], help="balls per clump")
     args = ap.parse_args(argv)
     base = None
@@ -60,7 +60,9 @@ def main(argv=None):
         cpu = (time.process_time() - c0) / args.steps
         per_member = cpu / sim.n_balls
         base = base or per_member
-        print(f"k={k:2d}: {sim.n_balls} members in {nb} bodies | {1e6 * cpu:.1f} us/step | "
+        ncont = sim.snapshot().contact_i.size
+        print(f"k={k:2d}: {sim.n_balls} members in {nb} bodies, {ncont} contacts at the end | "
+              f"{1e6 * cpu:.1f} us/step | "
               f"{1e9 * per_member:.1f} ns per member-step (x{per_member / base:.2f} of free "
               f"balls) | {1e9 * cpu / nb:.1f} ns per body-step | dt {sim.dt:.3g} s", flush=True)
     print("rerun: python benchmarks/dem_clump_cost.py " + " ".join(sys.argv[1:]))
