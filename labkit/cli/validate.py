@@ -131,6 +131,9 @@ def run(args) -> int:
         starts.update(s.get("strengths", {}))
         warm.update(s.get("start_values", {}))
     model = add_effects(model, effects, starts)
+    # a model file written by an earlier step (model_used.toml) already lists its added
+    # effects: the step is named by all of them
+    effects = list(model.added)
     known = {p.name for p in model.calibrate}
     model = model.with_start({k: v for k, v in warm.items() if k in known})
     predict = make_predictor(args)

@@ -100,7 +100,13 @@ def test_synth_validate_with_effect_and_history(files, capsys):
     for name in ("report.html", "parity.png", "residuals.png", "rmse_by_step.png",
                  "predictions.csv", "history.json", "model_used.toml"):
         assert (out / name).stat().st_size > 0, name
-    # the written model file runs as it is, and is the "or the model file" route
+    # the written model file runs as it is ("or the model file"): same step, not a new base
+    capsys.readouterr()
+    assert main(["validate", str(d / "meas.csv"), "--model", str(out / "model_used.toml"),
+                 "--out", str(out), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert [s["label"] for s in doc["steps"]] == ["base", "+rolling_resistance"]
+    assert doc["summary"]["rmse_deg"] <= 0.75
     assert main(["diagnose", str(d / "meas.csv"), "--model", str(out / "model_used.toml"),
                  "--out", str(d / "diag")]) == 0
     text = capsys.readouterr().out
