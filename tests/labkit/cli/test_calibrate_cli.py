@@ -35,3 +35,12 @@ def test_calibrate_out_of_reach_says_so_and_exits_1(tmp_path, capsys):
             "--out", str(tmp_path)] + TINY
     assert main(argv) == 1
     assert "not between" in capsys.readouterr().out
+
+
+def test_calibrate_pooled_over_sands_reports_one_row(tmp_path, capsys):
+    argv = ["calibrate", "--sands", "Sile", "Meric", "--pooled", "--target-deg", "89",
+            "--max-evals", "2", "--out", str(tmp_path), "--json"] + TINY
+    assert main(argv) == 1                       # 89 deg is out of the model's reach
+    doc = json.loads(capsys.readouterr().out)
+    assert [r["sand"] for r in doc["table"]] == ["all"]
+    assert doc["table"][0]["runs"] == 4          # 2 ends x 2 sands x 1 seed
