@@ -79,8 +79,30 @@ def _num(x, nd=2) -> str:
     if isinstance(x, bool):
         return "yes" if x else "no"
     if isinstance(x, (int, float)):
-        return f"{x:.{nd}f}" if isinstance(x, float) or nd else str(x)
+        text = f"{x:.{nd}f}" if isinstance(x, float) or nd else str(x)
+        # no "-0.000": a difference that rounds to zero is zero
+        return text[1:] if text.startswith("-") and float(text) == 0 else text
     return _e(x)
+
+
+def _partial_failures(tasks) -> list[str]:
+    """What failed inside tasks that completed: photos that could not be read, gradings the
+    DEM could not pour, rows the validation left out."""
+    out = []
+    for t in tasks:
+        d = t.get("data") or {}
+        if t["status"] not in ("done", "cached"):
+            continue
+        for f in d.get("failures", []) or []:
+            out.append(f"{t['step']} / {t['target']}: {f.get('file')}: {f.get('error')}")
+        for g in d.get("gradings", []) or []:
+            if g.get("status") == "failed":
+                out.append(f"{t['step']} / {t['target']} {g.get('grading')}: "
+                           f"{g.get('note', '')}")
+        for n in d.get("notes", []) or []:
+            if t["step"] == "validate" and n.startswith("left out"):
+                out.append(f"validate: {n}")
+    return out
 
 
 def _table(header, rows, left=1) -> str:
@@ -170,12 +192,16 @@ def _status_section(tasks, sands, steps) -> str:
         rows.append([_e(st)] + cells)
     grid = _table(["step"] + list(sands), rows)
     bad = [t for t in tasks if t["status"] in ("failed", "skipped")]
+    part = _partial_failures(tasks)
     box = ""
-    if bad:
+    if bad or part:
         items = "".join(f"<li><b>{_e(t['step'])} / {_e(t['target'])}</b> ({_e(t['status'])}): "
                         f"{_e(t.get('error') or '')}</li>" for t in bad)
-        box = (f'<div class="fail-box" id="failures"><b>{len(bad)} task(s) did not complete.'
-               f"</b> The rest of the study is reported below.<ul>{items}</ul></div>")
+        items += "".join(f"<li>{_e(p)}</li>" for p in part)
+        head = (f"{len(bad)} task(s) did not complete" if bad
+                else "Every task completed, with these parts failed")
+        box = (f'<div class="fail-box" id="failures"><b>{head}.</b> The rest of the study is '
+               f"reported below.<ul>{items}</ul></div>")
     return f'<h2 id="status">Run status</h2>{box}{grid}'
 
 
@@ -416,7 +442,8 @@ def _calibration_section(res, ref, out) -> str:
         ax.set_xlabel(param)
         ax.set_ylabel("angle of repose (deg)")
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
         parts.append(_fig_html(fig, f"{grading}: our DEM (solid), PFC2D thesis Table {tno} "
                                     "(dotted), lab angle (dashed)"))
         rows8 = []

@@ -228,14 +228,14 @@ def _repose_run(ctx, sand, upstream, workdir):
 
     from labkit.fileio import write_text
     from labkit.repose.figures import plot_photo
-    from labkit.repose.pipeline import measure_folders, read_image
+    from labkit.repose.pipeline import find_images, measure_folders, read_image
 
     spec = ctx.study.sand(sand)
     manifest = spec.pile_manifest
     if manifest is None and spec.pile_px_per_mm is not None:
         # one scale for the folder: say it through a manifest, the pipeline's own input
         lines = ["image,px_per_mm"] + [f"{p.name},{spec.pile_px_per_mm}"
-                                       for p in sorted(Path(spec.pile_photos).iterdir())]
+                                       for p in find_images([spec.pile_photos])]
         manifest = write_text(workdir / "manifest.csv", "\n".join(lines) + "\n")
     done, failed = measure_folders([spec.pile_photos], manifest=manifest,
                                    progress_desc=f"repose {sand}")
