@@ -191,3 +191,9 @@ def test_tiff_16_bit_and_colour_jpeg_are_read(tmp_path):
     assert np.allclose(discs["sphericity"], 1.0, atol=0.01)
     # diameter 80 px at 50 px/mm = 1.6 mm
     assert np.allclose(discs["equivalent_diameter_mm"], 1.6, rtol=0.01)
+
+
+def test_a_missing_folder_is_a_usage_error(tmp_path, capsys):
+    assert main(["shape", str(tmp_path / "nope"), "--px-per-mm", "10", "--out",
+                 str(tmp_path / "o")]) == 2
+    assert "nope: not a folder" in capsys.readouterr().err
