@@ -41,12 +41,18 @@ def register(subparsers) -> None:
                    help="height band of the flank fits, fractions of the pile height "
                         "(default 0.25 0.75)")
     p.add_argument("--sand-hue", nargs=2, type=float, metavar=("LO", "HI"),
-                   default=list(SAND_HUE_DEG),
+                   default=None,
                    help="hue band of the sand, degrees on the HSV colour circle (default "
                         f"{SAND_HUE_DEG[0]:g} {SAND_HUE_DEG[1]:g}: yellow to brown)")
-    p.add_argument("--min-saturation", type=float, default=MIN_SATURATION, metavar="S",
+    p.add_argument("--min-saturation", type=float, default=None, metavar="S",
                    help="least HSV saturation of a sand pixel, 0-1 (default "
                         f"{MIN_SATURATION:g}; greys of wall and plate lie below)")
+    p.add_argument("--segmentation", choices=("auto", "colour", "intensity"), default=None,
+                   help="how the pile is told from the background: colour (the hue band "
+                        "and saturation above), intensity (colour-free: brighter/darker/"
+                        "textured than the background, for grey, white or black sands), "
+                        "auto (colour, then colour-free and plate edges of either sign; "
+                        "default, or colour when --sand-hue or --min-saturation is given)")
     p.add_argument("--no-figures", action="store_true",
                    help="do not write the annotated photos")
     add_common_options(p, default_out="out/repose")
@@ -67,7 +73,9 @@ def _row(m, annotated):
         "fitted_base_width_mm": rm.fitted_base_width if rm else nan,
         "height_px": r.height, "base_width_px": r.base_width,
         "px_per_mm": m.px_per_mm if m.px_per_mm else nan, "tilt_deg": m.baseline.tilt_deg,
-        "baseline": m.baseline.method, "band_lo": r.band[0], "band_hi": r.band[1],
+        "baseline": m.baseline.method,
+        "segmentation": r.inputs.get("segmentation", "") if r.inputs else "",
+        "band_lo": r.band[0], "band_hi": r.band[1],
         "annotated": annotated, "warnings": "; ".join(r.warnings),
     }
 
@@ -85,15 +93,19 @@ def run(args) -> int:
                          f"{lo:g} {hi:g}", field="--band")
     if args.manifest is not None and not Path(args.manifest).is_file():
         raise InputError("manifest not found", file=args.manifest)
-    h0, h1 = args.sand_hue
+    colour_given = args.sand_hue is not None or args.min_saturation is not None
+    segmentation = args.segmentation or ("colour" if colour_given else "auto")
+    h0, h1 = args.sand_hue if args.sand_hue is not None else SAND_HUE_DEG
+    min_sat = args.min_saturation if args.min_saturation is not None else MIN_SATURATION
     if not (0.0 <= h0 < h1 <= 360.0):
         raise InputError(f"--sand-hue needs 0 <= LO < HI <= 360 (deg), got {h0:g} {h1:g}",
                          field="--sand-hue")
-    if not (0.0 <= args.min_saturation < 1.0):
+    if not (0.0 <= min_sat < 1.0):
         raise InputError(f"--min-saturation needs a value in [0, 1), got "
-                         f"{args.min_saturation:g}", field="--min-saturation")
+                         f"{min_sat:g}", field="--min-saturation")
     done, failed = measure_folders(args.dirs, manifest=args.manifest, band=(lo, hi),
-                                   sand_hue=(h0, h1), min_saturation=args.min_saturation)
+                                   sand_hue=(h0, h1), min_saturation=min_sat,
+                                   segmentation=segmentation)
     if not done and not failed:
         raise InputError("no photos found (.png .jpg .jpeg .tif .tiff .bmp)",
                          file=", ".join(map(str, args.dirs)))

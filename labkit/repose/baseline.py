@@ -10,7 +10,7 @@ import numpy as np
 
 from labkit.errors import InputError
 
-__all__ = ["Baseline", "find_baseline", "MAX_TILT_DEG", "MIN_EDGE_COLUMNS"]
+__all__ = ["Baseline", "find_baseline", "find_plate_edges", "MAX_TILT_DEG", "MIN_EDGE_COLUMNS"]
 
 #: Largest camera tilt searched for, degrees (a side-view photo taken with care).
 MAX_TILT_DEG = 6.0
@@ -59,7 +59,8 @@ class Baseline:
         return self.row0 + self.slope * np.asarray(col, float)
 
 
-def find_baseline(lum, *, source: str = "image", step: int = 4, seed: int = 0) -> Baseline:
+def find_baseline(lum, *, source: str = "image", step: int = 4, seed: int = 0,
+                  polarity: str = "bright_below", exclude=()) -> Baseline:
     """Find the plate's top edge in a luminance image.
 
     Parameters
@@ -70,6 +71,12 @@ def find_baseline(lum, *, source: str = "image", step: int = 4, seed: int = 0) -
         Column sampling step, px.
     seed : int
         Seed of the RANSAC sampling (the result is deterministic for a given seed).
+    polarity : {"bright_below", "dark_below", "any"}
+        Sign of the edge: the plate brighter than what stands above it (default), darker,
+        or either (``|gradient|``: a pale pile on a darker plate flips the sign under it).
+    exclude : sequence of Baseline
+        Lines already found; edge points within 8 px of them are not candidates (used by
+        :func:`find_plate_edges` to find the next line).
 
     Returns
     -------
@@ -92,10 +99,17 @@ def find_baseline(lum, *, source: str = "image", step: int = 4, seed: int = 0) -
 
     lum = np.asarray(lum, dtype=np.float32)
     H, W = lum.shape
+    if polarity not in ("bright_below", "dark_below", "any"):
+        raise ValueError(f"polarity must be bright_below, dark_below or any, got {polarity!r}")
+
     def vgrad(sigma):
         g = cv2.GaussianBlur(lum, (0, 0), sigma)
         out = np.zeros_like(g)
         out[1:-1] = 0.5 * (g[2:] - g[:-2])
+        if polarity == "dark_below":
+            out = -out
+        elif polarity == "any":
+            out = np.abs(out)
         return out
 
     # coarse (sigma 2.5 px, to quiet the sand texture) for the search, fine for the fit
@@ -107,8 +121,13 @@ def find_baseline(lum, *, source: str = "image", step: int = 4, seed: int = 0) -
     # one candidate per edge: keep only the local maxima along each column
     peak = np.zeros_like(sub, dtype=bool)
     peak[1:-1] = (sub[1:-1] >= sub[:-2]) & (sub[1:-1] > sub[2:])
+    rows_ = np.arange(H, dtype=float)[:, None]
+    for ln in exclude:  # after the maxima, so the cut does not make new ones at its ends
+        peak &= np.abs(rows_ - ln.row_at(cols)[None, :]) > 8.0
     sub = np.where(peak, sub, 0.0)
-    k = 8
+    # with either sign allowed, grain texture competes with the plate edge under a pale
+    # pile: keep more candidates per column
+    k = 8 if polarity != "any" else 16
     cand = np.argsort(-sub, axis=0)[:k]  # rows of the k strongest positive edges
     strength = np.take_along_axis(sub, cand, axis=0)
     cc = np.broadcast_to(cols, cand.shape).ravel()
@@ -171,5 +190,40 @@ def find_baseline(lum, *, source: str = "image", step: int = 4, seed: int = 0) -
                              "base_row in the manifest", file=source, field="base_row")
         A = np.column_stack([np.ones(good.sum()), cols[good]])
         a, b = np.linalg.lstsq(A, rs[good], rcond=None)[0]
-    return Baseline(row0=float(a), slope=float(b), method="detected",
+    method = "detected" if polarity == "bright_below" else f"detected ({polarity})"
+    return Baseline(row0=float(a), slope=float(b), method=method,
                     inliers=float(best_n / cols.size))
+
+
+def find_plate_edges(lum, *, max_lines: int = 3, source: str = "image",
+                     seed: int = 0) -> list:
+    """Straight edges of either sign across the image, top to bottom.
+
+    Parameters
+    ----------
+    lum : ndarray (H, W)
+        Luminance, any scale.
+    max_lines : int
+        Most lines returned.
+
+    Returns
+    -------
+    list of Baseline
+        Each line found by :func:`find_baseline` with ``polarity="any"``, the points of the
+        lines before it excluded; sorted by the row at the centre column. Empty when none.
+
+    Notes
+    -----
+    The plate's top edge is usually the topmost of them (below it: the plate's front face
+    and the table); which one the pile stands on is decided by the segmentation.
+    """
+    lum = np.asarray(lum, dtype=np.float32)
+    found = []
+    for _ in range(int(max_lines)):
+        try:
+            found.append(find_baseline(lum, source=source, seed=seed, polarity="any",
+                                       exclude=found))
+        except InputError:
+            break
+    mid = 0.5 * lum.shape[1]
+    return sorted(found, key=lambda b: float(b.row_at(mid)))

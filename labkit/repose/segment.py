@@ -10,7 +10,9 @@ import numpy as np
 from labkit.errors import InputError
 from labkit.repose.baseline import Baseline
 
-__all__ = ["Silhouette", "segment_pile", "image_too_dark", "SAND_HUE_DEG",
+__all__ = ["Silhouette", "segment_pile", "segment_pile_intensity", "NoPileError",
+           "PileCutError",
+           "image_too_dark", "SAND_HUE_DEG",
            "MIN_SATURATION", "MIN_PILE_AREA_FRACTION", "SECOND_PILE_FRACTION",
            "DARK_LUMINANCE"]
 
@@ -27,6 +29,15 @@ SECOND_PILE_FRACTION = 0.2
 DARK_LUMINANCE = 40.0
 
 
+class NoPileError(InputError):
+    """Nothing pile-like stands on the plate (the segmentation found no candidate); a
+    caller may try another plate line or another segmentation."""
+
+
+class PileCutError(InputError):
+    """The only pile-shaped candidate runs off the image edge."""
+
+
 @dataclass(frozen=True, eq=False)
 class Silhouette:
     """The pile's mask (bool, image shape), its smoothed version (float 0-1) and bbox."""
@@ -35,6 +46,7 @@ class Silhouette:
     soft: np.ndarray
     bbox: tuple  # (row0, col0, row1, col1), exclusive ends
     area_px: int
+    method: str = "colour"
 
 
 def image_too_dark(rgb) -> float | None:
@@ -106,18 +118,18 @@ def segment_pile(rgb, base: Baseline, *, sand_hue=SAND_HUE_DEG,
     cand = cv2.morphologyEx(cand.astype(np.uint8), cv2.MORPH_OPEN, kern).astype(bool)
     lab, n = ndimage.label(cand)
     if n == 0:
-        raise InputError(f"no pile found: nothing sand-coloured (hue {lo:g}-{hi:g} deg, "
+        raise NoPileError(f"no pile found: nothing sand-coloured (hue {lo:g}-{hi:g} deg, "
                          f"saturation >= {min_saturation:g}) stands on the plate", file=source)
     low = lab[(v > 0.5) & (v < 4.0)]
     on_plate = np.unique(low[low > 0])
     if on_plate.size == 0:
-        raise InputError(f"no pile found: nothing sand-coloured (hue {lo:g}-{hi:g} deg, "
+        raise NoPileError(f"no pile found: nothing sand-coloured (hue {lo:g}-{hi:g} deg, "
                          f"saturation >= {min_saturation:g}) stands on the plate", file=source)
     areas = ndimage.sum_labels(np.ones_like(lab), lab, on_plate)
     order = np.argsort(-areas)
     big = float(areas[order[0]])
     if big < MIN_PILE_AREA_FRACTION * H * W:
-        raise InputError(f"no pile found: the largest sand-coloured region on the plate is "
+        raise NoPileError(f"no pile found: the largest sand-coloured region on the plate is "
                          f"{big / (H * W):.2%} of the image (need "
                          f"{MIN_PILE_AREA_FRACTION:.1%})", file=source)
     if order.size > 1 and areas[order[1]] >= SECOND_PILE_FRACTION * big:
@@ -140,6 +152,207 @@ def segment_pile(rgb, base: Baseline, *, sand_hue=SAND_HUE_DEG,
                          "whole pile", file=source)
     soft = cv2.GaussianBlur(mask.astype(np.float32), (0, 0), 1.0)
     return Silhouette(mask=mask, soft=soft, bbox=(r0, c0, r1, c1), area_px=int(mask.sum()))
+
+
+#: Shape limits of a silhouette accepted by the colour-free fallback
+#: (:func:`segment_pile_intensity`): least monotony of each flank (1 - the area between
+#: the profile and its rising/falling envelope, over the height times the width), least
+#: solidity (mask area over the area under its top profile), the range of the fill
+#: (area under the profile over height times footprint: 0.5 for a triangle, 1 for a box),
+#: and the steepest mean slope atan(2H/D), degrees. Project choices: a pile is one
+#: single-peaked blob, wider than tall.
+MIN_MONOTONY, MIN_SOLIDITY, FILL_RANGE, MAX_MEAN_SLOPE_DEG = 0.97, 0.9, (0.3, 0.8), 62.0
+
+
+def _otsu(x):
+    from skimage.filters import threshold_otsu
+
+    x = np.asarray(x, float).ravel()
+    if x.size > 200_000:
+        x = x[:: x.size // 200_000]
+    if np.ptp(x) <= 0:
+        return None
+    return float(threshold_otsu(x))
+
+
+def _shape_score(mask, base):
+    """(accepted, score, reason) of a filled component as a pile standing on ``base``."""
+    cols = np.flatnonzero(mask.any(axis=0))
+    c0, c1 = int(cols[0]), int(cols[-1]) + 1
+    sub = mask[:, c0:c1]
+    has = sub.any(axis=0)
+    top = np.argmax(sub, axis=0).astype(float)
+    h = np.where(has, base.row_at(np.arange(c0, c1)) - top, 0.0)
+    hmax = float(h.max())
+    if hmax < 3:
+        return False, 0.0, "flat"
+    k = int(np.argmax(h))
+    left, right = h[: k + 1], h[k:]
+    dev_l = float((np.maximum.accumulate(left) - left).sum())
+    dev_r = float((np.maximum.accumulate(right[::-1]) - right[::-1]).sum())
+    mono = 1.0 - (dev_l + dev_r) / (hmax * h.size)
+    solid = float(sub.sum()) / max(float(np.clip(h, 0, None).sum()), 1.0)
+    fill = float(h.sum()) / (hmax * h.size)
+    slope = np.degrees(np.arctan(2.0 * hmax / h.size))
+    score = mono * min(solid, 1.0)
+    if mono < MIN_MONOTONY:
+        return False, score, f"not single-peaked (monotony {mono:.2f})"
+    if solid < MIN_SOLIDITY:
+        return False, score, f"not solid (solidity {solid:.2f})"
+    if not (FILL_RANGE[0] <= fill <= FILL_RANGE[1]):
+        return False, score, f"not pile-shaped (fill {fill:.2f})"
+    if slope > MAX_MEAN_SLOPE_DEG:
+        return False, score, f"too steep (atan(2H/D) {slope:.0f} deg)"
+    return True, score, ""
+
+
+#: Least shape score (monotony x solidity) of a second blob counted as a second pile.
+LOOSE_MONOTONY = 0.85
+#: Openings (disc diameters, px) tried in turn on each colour-free candidate.
+OPEN_SIZES_PX = (5, 11, 21)
+
+
+def _pile_components(cand, low, base, H, W, name, reasons, source):
+    """The pile-shaped component of a candidate mask standing on the plate, or None;
+    and whether a pile-shaped component ran off the image edge."""
+    from scipy import ndimage
+
+    lab, n = ndimage.label(cand)
+    if n == 0:
+        return None, False
+    ids = np.unique(lab[low])
+    ids = ids[ids > 0]
+    if ids.size == 0:
+        return None, False
+    areas = np.bincount(lab.ravel(), minlength=n + 1)[ids]
+    objs = ndimage.find_objects(lab)
+    piles, cut, loose = [], False, []
+    for j in np.argsort(-areas)[:3]:
+        if areas[j] < MIN_PILE_AREA_FRACTION * H * W:
+            break
+        sl = objs[ids[j] - 1]
+        r0, r1, c0, c1 = sl[0].start, sl[0].stop, sl[1].start, sl[1].stop
+        mask = np.zeros((H, W), bool)
+        mask[sl] = ndimage.binary_fill_holes(lab[sl] == ids[j])
+        if c0 <= 1 and c1 >= W - 1:
+            # the plate's face, a wall or the table seen above a lower edge line
+            reasons.append(f"{name}: spans the image width")
+            continue
+        ok, score, why = _shape_score(mask, base)
+        if score >= LOOSE_MONOTONY:
+            loose.append(int(mask.sum()))
+        if r0 <= 1 or c0 <= 1 or c1 >= W - 1:
+            cut = cut or ok
+            reasons.append(f"{name}: touches the image edge")
+            continue
+        if not ok:
+            reasons.append(f"{name}: {why}")
+            continue
+        piles.append((score, int(mask.sum()), mask, (r0, c0, r1, c1)))
+    # a second blob nearly pile-shaped (clutter edges may spoil its outline) is a pile too
+    others = sorted((a for a in loose if not piles or a != piles[0][1]), reverse=True)
+    if piles and others and others[0] >= SECOND_PILE_FRACTION * piles[0][1]:
+        raise InputError(f"two piles found on the plate ({piles[0][1]} and {others[0]} "
+                         "px); photograph one pile at a time", file=source)
+    return (piles[0] if piles else None), cut
+
+
+def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Silhouette:
+    """Segment the pile without using its colour (grey, white or black sands).
+
+    Parameters
+    ----------
+    rgb : ndarray (H, W, 3)
+        The photo (any brightness scale).
+    base : Baseline
+        The plate's top edge.
+
+    Returns
+    -------
+    Silhouette
+        ``method`` names the candidate chosen ("brighter", "darker", "textured", ...).
+
+    Raises
+    ------
+    NoPileError
+        No candidate is a single, pile-shaped blob standing on the plate.
+    InputError
+        The pile is cut by the image edge, or two piles stand on the plate.
+
+    Notes
+    -----
+    Candidate silhouettes above the plate edge: pixels brighter, or darker, than the
+    Otsu threshold of the luminance above the plate (the sand's polarity against its
+    background is not known beforehand), pixels whose grain-scale texture (local standard
+    deviation of the luminance, Gaussian window of sigma 2 px) is above its Otsu threshold,
+    and the brighter/darker candidates restricted to textured pixels. Each is opened
+    (discs of :data:`OPEN_SIZES_PX`, in turn, until a pile-shaped region appears), the
+    regions reaching down to within 4 px of the edge are filled, and
+    those that are one single-peaked, solid, wider-than-tall blob (:data:`MIN_MONOTONY`,
+    :data:`MIN_SOLIDITY`, :data:`FILL_RANGE`, :data:`MAX_MEAN_SLOPE_DEG`) are kept; the
+    candidate with the best shape score (monotony times solidity), then the largest area,
+    wins. The outline is then refined on the colours as for the colour segmentation.
+    """
+    import cv2
+
+    rgb = np.asarray(rgb, np.float32)
+    H, W = rgb.shape[:2]
+    cols, rows = np.meshgrid(np.arange(W, dtype=np.float32), np.arange(H, dtype=np.float32))
+    _, v = base.to_level(cols, rows)
+    above = v > 0.5
+    if above.sum() < 100:
+        raise NoPileError("no pile found: nothing of the image lies above the plate edge",
+                          file=source)
+    lum = cv2.GaussianBlur(rgb.mean(axis=2), (0, 0), 1.5)
+    raw = rgb.mean(axis=2)
+    # moments over the pixels above the plate only (normalised convolution), so the plate
+    # edge itself is not "texture" joining everything along it
+    w = above.astype(np.float32)
+    wn = np.maximum(cv2.GaussianBlur(w, (0, 0), 2.0), 1e-3)
+    m1 = cv2.GaussianBlur(raw * w, (0, 0), 2.0) / wn
+    m2 = cv2.GaussianBlur(raw * raw * w, (0, 0), 2.0) / wn
+    tex = np.sqrt(np.clip(m2 - m1 * m1, 0.0, None))
+    cands = {}
+    t_l = _otsu(lum[above])
+    if t_l is not None:
+        cands["brighter"] = lum > t_l
+        cands["darker"] = lum < t_l
+    t_t = _otsu(np.log1p(tex[above]))
+    if t_t is not None:
+        textured = np.log1p(tex) > t_t
+        kc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (7, 7))
+        textured = cv2.morphologyEx(textured.astype(np.uint8), cv2.MORPH_CLOSE,
+                                    kc).astype(bool)
+        cands["textured"] = textured
+        if t_l is not None:
+            cands["brighter, textured"] = cands["brighter"] & textured
+            cands["darker, textured"] = cands["darker"] & textured
+    low = above & (v < 4.0)
+    best, reasons, cut = None, [], None
+    for name, cand0 in cands.items():
+        cand0 = (cand0 & above).astype(np.uint8)
+        # growing openings cut the thin attachments (edges of clutter touching the pile,
+        # a cable behind it) until one pile-shaped blob remains
+        for size in OPEN_SIZES_PX:
+            kern = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+            cand = cv2.morphologyEx(cand0, cv2.MORPH_OPEN, kern).astype(bool)
+            found, cut_here = _pile_components(cand, low, base, H, W, name, reasons, source)
+            cut = cut or cut_here
+            if found is not None:
+                key = (round(found[0], 3), found[1])
+                if best is None or key > best[0]:
+                    best = (key, name, found)
+                break
+    if best is None:
+        if cut is not None:
+            raise PileCutError("the pile is cut by the image edge; frame the whole pile",
+                               file=source)
+        why = "; ".join(dict.fromkeys(reasons)) or "no region stands on the plate"
+        raise NoPileError(f"no pile found: no colour-free candidate is a single pile on the "
+                          f"plate ({why})", file=source)
+    _, name, (score, area, mask, bbox) = best
+    soft = cv2.GaussianBlur(mask.astype(np.float32), (0, 0), 1.0)
+    return Silhouette(mask=mask, soft=soft, bbox=bbox, area_px=area, method=name)
 
 
 #: Half-height of the colour windows above and below the outline used by
