@@ -103,7 +103,9 @@ class PourResult:
 
     ``x, y, r, clump`` list every disk (clump members included) at the end; ``on_plate`` marks
     the disks resting above the plate (not on the catch tray). ``settled`` is False when the run
-    hit ``max_time`` first; ``jammed`` when grains were left in the funnel.
+    hit ``max_time`` first; ``jammed`` when grains were left in the funnel. ``phase_wall_s``
+    splits the wall time: set-up and fill, pour (gate open to funnel empty), settle, and after
+    the gate the engine's stepping against this scenario's checks (snapshots, counting).
     """
 
     x: np.ndarray
@@ -130,6 +132,7 @@ class PourResult:
     steps_per_s: float
     snapshot: object = field(default=None, repr=False)
     log: tuple = ()
+    phase_wall_s: dict = field(default_factory=dict)
 
 
 def template_bounding_radius(disks) -> float:
@@ -295,6 +298,10 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
         if t >= min(0.05, fill_time_max) and sim.kinetic_energy() < 0.01 * max(released, 1e-30):
             break
     fill_s = sim.time
+    wall_fill = time.perf_counter() - t_wall
+    wall_engine = 0.0
+    wall_checks = 0.0
+    wall_pour = math.nan
     log.append(f"fill: {fill_s:.3f} s simulated, {sim.step} steps")
 
     # -- pour
@@ -308,17 +315,22 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
     y_gate = g.drop_height
     mask_in = None
     while sim.time - t_open < max_time:
+        t_a = time.perf_counter()
         sim.run(steps=steps_for(check_interval))
+        t_b = time.perf_counter()
         snap = sim.snapshot()
         mask_in = (snap.y > y_gate - 0.5 * spacing) & (np.abs(snap.x) < 0.5 * g.top_diameter
                                                       + spacing)
         grains_in = _count_grains(snap, mask_in)
         now = sim.time
+        wall_engine += t_b - t_a
+        wall_checks += time.perf_counter() - t_b
         if grains_in != last_count:
             last_count, last_change = grains_in, now
         if grains_in == 0:
             if math.isnan(pour_s):
                 pour_s = now - t_open
+                wall_pour = time.perf_counter() - t_wall - wall_fill
                 log.append(f"funnel empty after {pour_s:.3f} s, {taps} tap(s)")
             released = pe_open - sim.potential_energy()
             if released > 0 and sim.kinetic_energy() < settle_ke_fraction * released:
@@ -343,9 +355,14 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
     log.append(f"end: t={sim.time:.3f} s, steps={sim.step}, KE={ke:.3e} J, "
                f"PE released={released:.3e} J, settled={settled}, lost={lost}")
     wall = time.perf_counter() - t_wall
+    phases = {"setup_and_fill_s": wall_fill,
+              "pour_s": wall_pour if math.isfinite(wall_pour) else wall - wall_fill,
+              "settle_s": (wall - wall_fill - wall_pour) if math.isfinite(wall_pour) else 0.0,
+              "engine_after_gate_s": wall_engine, "checks_after_gate_s": wall_checks}
     return PourResult(
         x=np.array(snap.x), y=np.array(snap.y), r=np.array(snap.r),
         clump=np.array(snap.clump), on_plate=on_plate, n_grains=n, n_disks=int(snap.x.size),
+        phase_wall_s=phases,
         steps=int(sim.step), dt=float(dt), simulated_s=float(sim.time), fill_s=float(fill_s),
         pour_s=float(pour_s), settle_s=float(settle_s), taps=taps, lost=lost,
         left_in_funnel=left, settled=settled, jammed=left > 0, ke_final=float(ke),

@@ -42,7 +42,8 @@ class ReposeRun:
 
     ``particles`` counts the grains in the measured pile, ``particles_total`` all grains;
     ``simulated_s`` is the physical time simulated, ``settle_s`` the time from opening the gate
-    to the energy criterion, ``wall_s`` the run's wall-clock time. ``cached`` is True when the
+    to the energy criterion, ``wall_s`` the run's wall-clock time and ``phase_wall_s`` where
+    it went (fill, pour, settle; engine against scenario checks). ``cached`` is True when the
     run came from the store. ``x_m, y_m, r_m, clump`` hold the final disks (every clump member)
     when kept.
     """
@@ -78,6 +79,7 @@ class ReposeRun:
     code_version: str
     warnings: tuple = ()
     log: tuple = ()
+    phase_wall_s: dict = field(default_factory=dict)
     cached: bool = False
     x_m: np.ndarray | None = field(default=None, repr=False)
     y_m: np.ndarray | None = field(default=None, repr=False)
@@ -301,7 +303,8 @@ def run_repose(config: ReposeConfig, seed: int = 0, *, keep_arrays: bool = True,
         fill_s=pour.fill_s, pour_s=pour.pour_s, settle_s=pour.settle_s, wall_s=pour.wall_s,
         steps_per_s=pour.steps_per_s, ke_final_j=pour.ke_final,
         pe_released_j=pour.pe_released, code_version=version, warnings=tuple(warnings),
-        log=tuple(pour.log), x_m=pour.x if keep else None, y_m=pour.y if keep else None,
+        log=tuple(pour.log), phase_wall_s=dict(pour.phase_wall_s),
+        x_m=pour.x if keep else None, y_m=pour.y if keep else None,
         r_m=pour.r if keep else None, clump=pour.clump if keep else None,
         on_plate=pour.on_plate if keep else None)
 
