@@ -6,7 +6,9 @@ composed Numba kernel (``dem._codegen``) called for blocks of many steps.
 
 import json
 import math
+import os
 import time as _time
+import warnings
 
 import numpy as np
 
@@ -553,6 +555,14 @@ class Simulation:
                 if e.kind == "contact":
                     base += e.n_history
         self._kernel = _codegen.compose(self.contact, kern_eff, self.threads)
+        if self.threads > 1:
+            load = os.getloadavg()[0] if hasattr(os, "getloadavg") else 0.0
+            if load > (os.cpu_count() or 1):
+                warnings.warn(
+                    f"threads={self.threads} with load average {load:.1f} above the "
+                    f"{os.cpu_count()} cores: the per-step thread synchronisation makes this "
+                    "much slower than threads=1 on a busy machine", RuntimeWarning,
+                    stacklevel=3)
         self._eff_params = tuple(e.pack(self) for e in self._effects
                                  if e.kind in ("contact", "body"))
         n = self.n_balls
@@ -871,7 +881,6 @@ class Simulation:
         arrays["config"] = np.frombuffer(json.dumps(self._config()).encode(), dtype=np.uint8)
         tmp = str(path) + ".tmp.npz"
         np.savez(tmp, **arrays)
-        import os
         os.replace(tmp, path)
 
     @classmethod

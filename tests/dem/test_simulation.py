@@ -1,6 +1,7 @@
 """Run loop: determinism, checkpoint/resume, instability detection, settled column, output."""
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -87,8 +88,10 @@ def test_settled_column_carries_its_weight_to_the_floor():
 
 def test_two_threads_match_one_thread_closely():
     a, b, c = _bed(threads=1), _bed(threads=2), _bed(threads=2)
-    for s in (a, b, c):
-        s.run(steps=2000)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)   # busy-machine warning
+        for s in (a, b, c):
+            s.run(steps=2000)
     assert np.array_equal(_state(b), _state(c))   # fixed chunks: deterministic
     assert np.allclose(_state(a)[: 2 * 80], _state(b)[: 2 * 80], atol=1e-9)
 
