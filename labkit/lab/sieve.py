@@ -453,6 +453,14 @@ def sieve_analysis(test_or_sieves, retained_g=None, *, initial_dry_mass_g=None,
         fines_type, fines_step = classify_fines(liquid_limit, plasticity)
     if p_cobble is not None and p_cobble <= 0.0:
         uscs = UscsResult(None, None, ("all material coarser than 75 mm: outside D2487",))
+    elif fines is None and p_gravel is not None and p_cobble is not None and finer and \
+            sizes[-1] < rules.GRAVEL_SAND_BOUNDARY_MM:
+        uscs = _classify_bounded_fines(p_cobble, p_gravel, sizes[-1], finer[-1], cu, cc,
+                                       fines_type)
+        if uscs.symbol is not None:
+            warnings.append(f"no No. 200 sieve: fines not measured, at most {finer[-1]:.3g} % "
+                            f"(passing the finest sieve, {sizes[-1]:g} mm); the USCS class "
+                            "is the same for any fines in that range")
     elif fines is None or gravel is None:
         uscs = UscsResult(None, None, ("gravel, sand or fines percentage not determined by the "
                                        "sieves: no USCS class",))
@@ -476,6 +484,32 @@ def sieve_analysis(test_or_sieves, retained_g=None, *, initial_dry_mass_g=None,
         wash_loss_percent=wash_loss, sieving_loss_limit_percent=float(sieving_loss_limit_percent),
         checks=checks, warnings=tuple(warnings), null_reasons=null_reasons,
         inputs=test.to_dict(), fines_type=fines_type, source=test.source)
+
+
+def _classify_bounded_fines(p_cobble, p_gravel, finest_mm, finest_finer, cu, cc, fines_type):
+    """USCS class when fines are only bounded: 0 <= fines <= percent passing the finest
+    sieve (coarser than No. 200). Decided only when both ends of the range give the same
+    symbol and name (D2487's limits are steps, so the class is constant between them when
+    it is the same at both ends and no limit lies inside: checked at the limits too)."""
+    base = p_cobble / 100.0
+    gravel = (p_cobble - p_gravel) / base
+    trials = [0.0, float(finest_finer)] + [lim for lim in (
+        rules.CLEAN_FINES_MAX_PERCENT, rules.DUAL_FINES_MAX_PERCENT,
+        rules.COARSE_FINES_MAX_PERCENT) if 0.0 < lim < finest_finer]
+    out = []
+    for f in trials:
+        out.append(classify_coarse(fines_percent=f / base, gravel_percent=gravel,
+                                   sand_percent=(p_gravel - f) / base, cu=cu, cc=cc,
+                                   fines_type=fines_type))
+    if any(u.symbol is None for u in out) or len({(u.symbol, u.name) for u in out}) != 1:
+        return UscsResult(None, None, (
+            f"fines not measured (no No. 200 sieve): between 0 and {finest_finer:.3g} % "
+            f"(passing {finest_mm:g} mm), and the class changes within that range: no USCS "
+            "class",))
+    hi = out[1]
+    path = (f"fines not measured (no No. 200 sieve): at most {finest_finer:.3g} % (passing "
+            f"{finest_mm:g} mm); the class below holds for any fines from 0 to that bound",)
+    return UscsResult(hi.symbol, hi.name, path + tuple(hi.decision_path), hi.candidates)
 
 
 def analyse_sieve_sheet(path, **kwargs) -> list[SieveResult]:
