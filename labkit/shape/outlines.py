@@ -26,7 +26,6 @@ from pathlib import Path
 import numpy as np
 
 from labkit.errors import InputError
-from labkit.fileio import write_json
 from labkit.shape.contour import orient_ccw, resample_closed
 from labkit.shape.geometry import polygon_centroid, polygon_perimeter
 
@@ -72,7 +71,7 @@ def outline_record(result, extra: dict | None = None) -> dict:
     rec = {"sample": result.sample, "image": result.image, "grain": result.grain,
            "px_per_mm": result.px_per_mm,
            "centroid_px": [round(result.centroid_x_px, 3), round(result.centroid_y_px, 3)],
-           "outline_mm": np.round(mm, 6).tolist()}
+           "outline_mm": np.round(mm, 5).tolist()}
     for k in _SCALARS:
         rec[k] = getattr(result, k)
     if extra:
@@ -81,9 +80,14 @@ def outline_record(result, extra: dict | None = None) -> dict:
 
 
 def write_outlines(path, records: list[dict]) -> Path:
-    """Write the outline file atomically from records made by :func:`outline_record`."""
-    return write_json(path, {"format": FORMAT, "version": VERSION, "units": "mm",
-                             "grains": list(records)}, indent=1)
+    """Write the outline file atomically from records made by :func:`outline_record`
+    (compact JSON, one grain per line)."""
+    from labkit.fileio import to_jsonable, write_text
+
+    head = json.dumps({"format": FORMAT, "version": VERSION, "units": "mm"})[:-1]
+    lines = [json.dumps(to_jsonable(r), separators=(",", ":")) for r in records]
+    body = ",\n".join(lines)
+    return write_text(path, head + ', "grains": [\n' + body + "\n]}\n")
 
 
 def read_outlines(path) -> list[GrainOutline]:
