@@ -80,6 +80,7 @@ def save_annotated(path, image: np.ndarray, grains, max_side: int = 1600, exclud
 
     canvas = annotate_image(image, grains, max_side=max_side, excluded=excluded)
     with atomic_path(path, suffix=".png") as tmp:
-        if not cv2.imwrite(str(tmp), canvas):
+        # light compression: annotating every photo of a folder must stay cheap
+        if not cv2.imwrite(str(tmp), canvas, [cv2.IMWRITE_PNG_COMPRESSION, 1]):
             raise OSError(f"cannot write {path}")
     return path
