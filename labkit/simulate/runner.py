@@ -157,7 +157,11 @@ def _templates(cfg: ReposeConfig):
         import dem
 
         try:
-            lib = dem.load_clump_library(cfg.clump_library)
+            # the sand's own library when the file holds one per sample, else every template
+            try:
+                lib = dem.load_clump_library(cfg.clump_library, sample=cfg.sand)
+            except ValueError:
+                lib = dem.load_clump_library(cfg.clump_library)
         except (OSError, ValueError) as exc:
             raise InputError(str(exc), file=cfg.clump_library, field="clump_library") from None
         if cfg.clump_templates:

@@ -97,7 +97,8 @@ def thesis_gradation(sand: str, grading: str):
                      "(or give a gradation)", field="grading")
 
 
-def gradation_from_sieve(openings_mm, percent_finer, *, file=None, min_fraction: float = 0.0):
+def gradation_from_sieve(openings_mm, percent_finer, *, file=None,
+                         min_fraction: float = 0.01):
     """Bins from a sieve-analysis curve: mass fraction of each bin = drop in percent finer.
 
     Parameters
@@ -109,8 +110,9 @@ def gradation_from_sieve(openings_mm, percent_finer, *, file=None, min_fraction:
     file : str, optional
         The sheet the curve came from, for error messages.
     min_fraction : float
-        Bins holding less than this fraction of the mass are left out (trace fines would
-        otherwise become many tiny model grains that set the time step).
+        Bins holding less than this fraction of the mass (default 1 %) are left out: trace
+        fines would otherwise become many tiny model grains (a 2D grain's count per unit mass
+        goes as 1/d^2) that set the time step.
 
     Returns
     -------

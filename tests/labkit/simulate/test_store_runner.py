@@ -120,3 +120,18 @@ def test_resume_after_kill_recomputes_nothing_finished(tmp_path, monkeypatch):
     after = {r["key"]: r["finished_utc"] for r in RunStore(db).rows()}
     assert len(after) == 6
     assert all(after[k] == v for k, v in done.items())  # and were not rewritten
+
+
+def test_clump_library_uses_the_sands_own_templates(tmp_path):
+    # unit-area-ish templates (the runner renormalises): three balls for Sile, two for Meric
+    lib = {"format": "dem-clump-library", "version": 1, "libraries": {
+        "Sile": {"templates": [{"name": "s1", "disks": [[-0.3, 0, 0.3], [0, 0.1, 0.3],
+                                                         [0.3, 0, 0.3]]}]},
+        "Meric": {"templates": [{"name": "m1", "disks": [[-0.2, 0, 0.4], [0.2, 0, 0.4]]}]}}}
+    path = tmp_path / "lib.json"
+    path.write_text(json.dumps(lib))
+    cfg = ReposeConfig(sand="Sile", friction=0.6, particle_count=40, clump_library=str(path),
+                       balls_per_clump=3)
+    run = run_repose(cfg, 0)
+    assert run.disks == 3 * 40                    # every grain is a Sile three-ball clump
+    assert np.all(np.bincount(run.clump[run.clump >= 0]) == 3)
