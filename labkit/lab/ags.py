@@ -155,8 +155,10 @@ def write_ags(path, *, sieve_results=(), gs_results=(), project_id: str = "LABKI
             vcre = None if p63 is None else 100.0 - p63
             grav = None if (p63 is None or p2 is None) else p63 - p2
             sand = None if (p2 is None or p0063 is None) else p2 - p0063
+            fines_txt = (f"{_fmt(r.fines_percent, 1)} %" if r.fines_percent is not None
+                         else "not measured")
             remark = (f"USCS (ASTM D2487) {r.uscs.symbol or 'not decided'}; USCS fines "
-                      f"(<0.075 mm) {_fmt(r.fines_percent, 1) or 'n/a'} %. Fractions at "
+                      f"(<0.075 mm) {fines_txt}. Fractions at "
                       "63/2/0.063 mm read off the sieve curve (log-linear)")
             if p0063 is None:
                 remark += "; 0.063 mm not reached by the sieves: sand and fines blank"
