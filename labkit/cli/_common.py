@@ -6,9 +6,14 @@ import json
 import sys
 from pathlib import Path
 
+from labkit.errors import InputError
 from labkit.fileio import to_jsonable
 
-__all__ = ["add_common_options", "emit_json", "out_dir"]
+__all__ = ["add_common_options", "emit_json", "out_dir", "expand_sheets", "output_stem",
+           "SHEET_SUFFIXES"]
+
+#: Suffixes of the lab sheets a folder argument stands for.
+SHEET_SUFFIXES = (".csv", ".xlsx", ".xlsm")
 
 
 def add_common_options(parser, default_out: str = "out") -> None:
@@ -30,3 +35,39 @@ def emit_json(obj) -> None:
     """Print ``obj`` as one JSON document on stdout (NaN as null)."""
     json.dump(to_jsonable(obj), sys.stdout, indent=2)
     sys.stdout.write("\n")
+
+
+def expand_sheets(paths, column: str | None = None) -> list[Path]:
+    """Sheet paths; a folder stands for its .csv/.xlsx files (sorted).
+
+    With ``column``, a folder's sheets whose header lacks that column, with or without a unit
+    suffix (another command's sheets, e.g. a pycnometer sheet beside the sieve sheets), are
+    skipped; a sheet that cannot be read at all is kept, so that it is reported as a failure.
+    Files named explicitly are always kept.
+    """
+    from labkit.lab.sheets import read_table
+
+    out = []
+    for p in map(Path, paths):
+        if not p.is_dir():
+            out.append(p)
+            continue
+        for q in sorted(q for q in p.iterdir() if q.suffix.lower() in SHEET_SUFFIXES):
+            if column is not None:
+                try:
+                    cols = read_table(q).columns
+                    if not any(c == column or c.startswith(column + "_") for c in cols):
+                        continue
+                except InputError:
+                    pass
+            out.append(q)
+    return out
+
+
+def output_stem(path: Path, used: set) -> str:
+    """File-name stem for a sheet's outputs, unique among ``used``."""
+    stem, n = path.stem, 2
+    while stem in used:
+        stem, n = f"{path.stem}_{n}", n + 1
+    used.add(stem)
+    return stem

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from labkit.cli._common import add_common_options, emit_json, out_dir
-from labkit.cli.sieve import CSV_FLOAT, expand_sheets
+from labkit.cli._common import add_common_options, emit_json, expand_sheets, out_dir
+from labkit.cli.sieve import CSV_FLOAT
 from labkit.errors import InputError
 from labkit.fileio import write_csv
 

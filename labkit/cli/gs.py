@@ -14,8 +14,7 @@ import sys
 
 import pandas as pd
 
-from labkit.cli._common import add_common_options, emit_json, out_dir
-from labkit.cli.sieve import expand_sheets, output_stem
+from labkit.cli._common import add_common_options, emit_json, expand_sheets, out_dir, output_stem
 from labkit.errors import InputError
 from labkit.fileio import write_csv, write_json
 from labkit.lab import rules

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from labkit.cli._common import add_common_options, emit_json, out_dir
+from labkit.cli._common import add_common_options, emit_json, expand_sheets, out_dir, output_stem
 from labkit.errors import InputError
 from labkit.fileio import save_figure, write_csv, write_json
 from labkit.lab import rules
@@ -23,9 +23,7 @@ from labkit.lab import rules
 #: Float format of the CSV tables: 7 significant digits, no binary residue.
 CSV_FLOAT = "%.7g"
 
-__all__ = ["register", "run", "expand_sheets", "output_stem"]
-
-SHEET_SUFFIXES = (".csv", ".xlsx", ".xlsm")
+__all__ = ["register", "run"]
 
 EPILOG = """\
 sheet columns (one row per sieve, coarsest first, pan last):
@@ -65,42 +63,6 @@ def _raw():
     import argparse
 
     return argparse.RawDescriptionHelpFormatter
-
-
-def expand_sheets(paths, column: str | None = None) -> list[Path]:
-    """Sheet paths; a folder stands for its .csv/.xlsx files (sorted).
-
-    With ``column``, a folder's sheets whose header lacks that column, with or without a unit
-    suffix (another command's sheets, e.g. a pycnometer sheet beside the sieve sheets), are
-    skipped; a sheet that cannot be read at all is kept, so that it is reported as a failure.
-    Files named explicitly are always kept.
-    """
-    from labkit.lab.sheets import read_table
-
-    out = []
-    for p in map(Path, paths):
-        if not p.is_dir():
-            out.append(p)
-            continue
-        for q in sorted(q for q in p.iterdir() if q.suffix.lower() in SHEET_SUFFIXES):
-            if column is not None:
-                try:
-                    cols = read_table(q).columns
-                    if not any(c == column or c.startswith(column + "_") for c in cols):
-                        continue
-                except InputError:
-                    pass
-            out.append(q)
-    return out
-
-
-def output_stem(path: Path, used: set) -> str:
-    """File-name stem for a sheet's outputs, unique among ``used``."""
-    stem, n = path.stem, 2
-    while stem in used:
-        stem, n = f"{path.stem}_{n}", n + 1
-    used.add(stem)
-    return stem
 
 
 def _fmt(v, nd=3):
