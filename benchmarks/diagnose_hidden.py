@@ -59,6 +59,9 @@ def main(argv=None):
             setup, seeds=seeds, lookup={"humidity": {
                 "humid": {"effects.bench_liquid_bridge.pull_off": 4e-6}, "dry": {}}}),
             "unexplained"))
+    order = ["base_friction", "rolling_resistance", "cohesion", "no hidden effect",
+             "user liquid bridge"]
+    cases.sort(key=lambda c: order.index(c.name) if c.name in order else len(order))
     in_process = DemPredictor(store=args.store, workers=1, progress=False)
     for case in cases:
         t = time.perf_counter()
