@@ -337,6 +337,21 @@ def calibration_ridge(evaluate2, target_deg: float, param_a: str, bracket_a, par
     else:
         stmt = (f"{param_a} could be calibrated for {len(ok)} of {len(table)} values of "
                 f"{param_b}; no ridge can be traced")
+    out_of_reach = []
+    for vb, cal in zip(values_b, cals, strict=True):
+        if cal.status == "not_bracketed":
+            lo_deg, hi_deg = cal.evaluations[0][1], cal.evaluations[1][1]
+            side = ("above" if min(lo_deg, hi_deg) > target_deg else
+                    "below" if max(lo_deg, hi_deg) < target_deg else "around")
+            out_of_reach.append(f"at {param_b} = {vb:g} the model is {side} {target_deg:.1f} "
+                                f"deg over the whole {param_a} range ({lo_deg:.1f} to "
+                                f"{hi_deg:.1f} deg)")
+    if out_of_reach:
+        stmt += "; " + "; ".join(out_of_reach)
+        if any("above" in t or "below" in t for t in out_of_reach) and len(ok):
+            stmt += (f" -- {param_b} moves the angle as much as the whole {param_a} range: "
+                     f"the two trade off, and one angle cannot fix both")
+            trade = True
     return Ridge(param_a, param_b, table, trade, stmt, tuple(cals))
 
 

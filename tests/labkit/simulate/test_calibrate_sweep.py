@@ -106,3 +106,12 @@ def test_grid_over_effect_parameter_labels_it():
     runs = [_run(c, 0, 30.0 + 5 * k) for k, c in enumerate(cfgs)]
     summ = summary_frame(runs)
     assert summ["effects.rolling_resistance.mu_r"].tolist() == [0.0, 0.2]
+
+
+def test_ridge_out_of_reach_second_value_is_a_trade_off():
+    # theta = 20 + 15 mu + 200 mu_r: at mu_r = 0.1 the angle is >= 43 deg for every mu >= 0.1,
+    # above the lab 32 deg, while mu_r = 0 calibrates mu = 0.8
+    r = calibration_ridge(lambda a, b: [20 + 15 * a + 200 * b] * 3, 32.0, "friction",
+                          (0.1, 1.0), "mu_r", [0.0, 0.1])
+    assert r.table["status"].tolist() == ["converged", "not_bracketed"]
+    assert r.trade_off and "above 32.0 deg" in r.statement
