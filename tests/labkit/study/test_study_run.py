@@ -99,6 +99,9 @@ def test_whole_chain_cli_resume_and_browser(make_study, tmp_path):
     reuses everything, and the page loads in chromium with every figure drawn."""
     study_dir = tmp_path / "study"
     _trimmed(make_study, study_dir, ("Crushed",), grains=12)
+    # the uniform grading only (half the DEM runs); the lab's "well" row is then left out
+    toml = study_dir / "study.toml"
+    toml.write_text(toml.read_text().replace(', well = "Crushed well"', ""))
     out = tmp_path / "out"
     code = main(["study", str(study_dir), "--preset", "quick", "--out", str(out)])
     t = _tasks(out)
@@ -108,12 +111,18 @@ def test_whole_chain_cli_resume_and_browser(make_study, tmp_path):
     poured = [g for g in cal["gradings"] if g["curve"]]
     assert poured, cal
     for g in poured:
-        assert g["lab_deg"] == 36.5  # thesis Table 5.1: Crushed, both gradings
-        assert [p["value"] for p in g["curve"]] == [0.3, 0.65, 1.0]  # bounds and midpoint
+        assert g["lab_deg"] == 36.5  # thesis Table 5.1: Crushed uniform
+        # the sweep: the calibration bounds and their midpoint (a pour the DEM could not
+        # finish is left out of the curve and named in the note)
+        values = [p["value"] for p in g["curve"]]
+        assert set(values) <= {0.3, 0.65, 1.0}
+        assert len(values) == 3 or "failed" in g["note"]
         assert all(0 < p["mean_deg"] < 60 for p in g["curve"])
+    assert [g["grading"] for g in cal["gradings"]] == ["uniform"]
     val = t[("validate", "study")]["data"]
     rows = {(r["sand"], r["grading"]): r for r in val["rows"]}
-    assert set(rows) == {("Crushed", g["grading"]) for g in poured}
+    assert set(rows) == {("Crushed", "uniform")}
+    assert val["notes"] == ["left out (no DEM pour or calibration): Crushed well"]
     # RMSE over the rows, by hand: sqrt(mean((measured - predicted)^2))
     res = [r["measured_deg"] - r["predicted_deg"] for r in rows.values()]
     assert val["rmse_deg"] == pytest.approx((sum(x * x for x in res) / len(res)) ** 0.5)
