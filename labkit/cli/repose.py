@@ -17,7 +17,8 @@ CSV_COLUMNS = [
     "image", "sand", "grading", "left_deg", "right_deg", "mean_deg", "left_se_deg",
     "right_se_deg", "mean_se_deg", "left_right_diff_deg", "diff_flag", "cross_check_deg",
     "height_mm", "base_width_mm", "fitted_base_width_mm", "height_px", "base_width_px",
-    "px_per_mm", "tilt_deg", "baseline", "band_lo", "band_hi", "annotated", "warnings",
+    "px_per_mm", "tilt_deg", "baseline", "segmentation", "band_lo", "band_hi", "annotated",
+    "warnings",
 ]
 
 

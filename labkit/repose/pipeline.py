@@ -159,6 +159,10 @@ def measure_photo(image, *, band=DEFAULT_BAND, base_row: float | None = None,
     warn = []
     if abs(base.tilt_deg) > 0.05:
         warn.append(f"camera tilt {base.tilt_deg:+.2f} deg levelled")
+    if sil.method != "colour":
+        # less proven than the colour path on cluttered backgrounds: say so in the row
+        warn.append(f"pile segmented without colour ({sil.method}); check the annotated "
+                    "photo")
     res = measure_profile(u, v, band=band, base_y=0.0, unit="px", source=source,
                           smooth=None, warnings=warn,
                           inputs={"baseline": base.method, "tilt_deg": base.tilt_deg,

@@ -162,6 +162,9 @@ def segment_pile(rgb, base: Baseline, *, sand_hue=SAND_HUE_DEG,
 #: and the steepest mean slope atan(2H/D), degrees. Project choices: a pile is one
 #: single-peaked blob, wider than tall.
 MIN_MONOTONY, MIN_SOLIDITY, FILL_RANGE, MAX_MEAN_SLOPE_DEG = 0.97, 0.9, (0.3, 0.8), 62.0
+#: Highest profile, as a fraction of the pile height, within the outer 2 % of the
+#: footprint at either end (a pile's toe runs out onto the plate).
+MAX_TOE_HEIGHT = 0.2
 
 
 def _otsu(x):
@@ -195,6 +198,12 @@ def _shape_score(mask, base):
     fill = float(h.sum()) / (hmax * h.size)
     slope = np.degrees(np.arctan(2.0 * hmax / h.size))
     score = mono * min(solid, 1.0)
+    # a pile runs out onto the plate at both ends; a cliff at an end is something attached
+    # (a box, a cable) or the frame's edge
+    end = max(2, h.size // 50)
+    toe = max(float(h[:end].max()), float(h[-end:].max())) / hmax
+    if toe > MAX_TOE_HEIGHT:
+        return False, score, f"ends in a cliff ({toe:.0%} of the height at a toe)"
     if mono < MIN_MONOTONY:
         return False, score, f"not single-peaked (monotony {mono:.2f})"
     if solid < MIN_SOLIDITY:
@@ -288,8 +297,9 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
     and the brighter/darker candidates restricted to textured pixels. Each is opened
     (discs of :data:`OPEN_SIZES_PX`, in turn, until a pile-shaped region appears), the
     regions reaching down to within 4 px of the edge are filled, and
-    those that are one single-peaked, solid, wider-than-tall blob (:data:`MIN_MONOTONY`,
-    :data:`MIN_SOLIDITY`, :data:`FILL_RANGE`, :data:`MAX_MEAN_SLOPE_DEG`) are kept; the
+    those that are one single-peaked, solid, wider-than-tall blob whose ends run out onto
+    the plate (:data:`MIN_MONOTONY`, :data:`MIN_SOLIDITY`, :data:`FILL_RANGE`,
+    :data:`MAX_MEAN_SLOPE_DEG`, :data:`MAX_TOE_HEIGHT`) are kept; the
     candidate with the best shape score (monotony times solidity), then the largest area,
     wins. The outline is then refined on the colours as for the colour segmentation.
     """
