@@ -44,8 +44,10 @@ _CODE_VERSION = None
 
 def code_version() -> str:
     """Version string of the code a run depends on: package versions plus a hash of the
-    source of :mod:`dem` and :mod:`labkit.simulate` / :mod:`labkit.repose` (any edit of the
-    engine, the scenario or the measurement gives new keys, so stale results are not reused).
+    source of :mod:`dem` (engine and scenarios), of the parts of :mod:`labkit.simulate` that
+    make a run (config, sample, runner, the thesis clumps) and of :mod:`labkit.repose` (the
+    measurement). Any edit there gives new keys, so stale results are not reused; edits of
+    the store, sweeps or calibration do not.
 
     The environment variable ``LABKIT_CODE_VERSION`` pins it (to keep reusing a store across
     an edit known not to change results, or to share one store between checkouts).
@@ -61,12 +63,14 @@ def code_version() -> str:
         import labkit
 
         h = hashlib.sha256()
-        roots = [Path(dem.__file__).parent, Path(labkit.__file__).parent / "simulate",
-                 Path(labkit.__file__).parent / "repose"]
-        for root in roots:
-            for f in sorted(root.rglob("*.py")):
-                h.update(str(f.relative_to(root.parent)).encode())
-                h.update(f.read_bytes())
+        lk = Path(labkit.__file__).parent
+        files = sorted(Path(dem.__file__).parent.rglob("*.py"))
+        files += [lk / "simulate" / n for n in ("config.py", "sample.py", "runner.py")]
+        files += [lk / "simulate" / "data" / "clumps_thesis.csv"]
+        files += sorted((lk / "repose").rglob("*.py"))
+        for f in files:
+            h.update(f.name.encode())
+            h.update(f.read_bytes())
         _CODE_VERSION = (f"labkit-{labkit.__version__}+dem-{dem.__version__}"
                          f"+src-{h.hexdigest()[:12]}")
     return _CODE_VERSION
