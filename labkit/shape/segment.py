@@ -13,9 +13,11 @@ Steps (:func:`segment_image`):
 5. touching grains: a component that is not convex enough is split by a distance-transform
    watershed; two parts stay one grain unless the neck between them is narrower than
    :data:`NECK_RATIO` of the smaller part's inscribed radius;
-6. per grain, a local field (other grains blanked) and its own iso-level (midway between
-   the grain's interior level and the background ring round it), from which
-   :func:`labkit.shape.contour.contour_from_field` takes the sub-pixel outline; outline
+6. per grain, a local field (other grains blanked) normalised between the background
+   ring round the grain and the grain's own level next to each edge point (its interior
+   carried outwards by a normalised Gaussian convolution, so mottled or unevenly coloured
+   grains keep their edges), whose 1/2 iso-line
+   (:func:`labkit.shape.contour.contour_from_field`) is the sub-pixel outline; outline
    points on a watershed cut are flagged.
 """
 
