@@ -31,6 +31,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import warnings
 
 import numpy as np
 
@@ -92,12 +93,14 @@ def build_sim(x, y, r, width, top, threads=1):
 def run_ours(datafile, steps, threads=1):
     x, y, r, width, top = read_data(datafile)
     sim = build_sim(x, y, r, width, top, threads)
-    sim.run(steps=1)                       # compile / load the kernel outside the timing
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)   # busy-machine warning for threads
+        sim.run(steps=1)                   # compile / load the kernel outside the timing
     ke = {}
     t0 = time.perf_counter()
     c0 = time.process_time()
     done = 1
-    for mark in (20_000, steps):
+    for mark in sorted({min(20_000, steps), steps}):
         if mark <= done:
             continue
         sim.run(steps=mark - done, check_every=mark - done)
@@ -152,6 +155,8 @@ def main(argv=None):
                     choices=sorted(PHASES), help="deposition = 40k steps, dense = 100k steps")
     ap.add_argument("--no-lammps", action="store_true", help="skip the LAMMPS runs")
     ap.add_argument("--no-threads", action="store_true", help="skip the two-thread runs")
+    ap.add_argument("--thread-steps", type=int, default=None,
+                    help="time the 1- and 2-thread comparison on this many steps only")
     ap.add_argument("--workdir", default=None, help="folder for init_N.data (default: temp)")
     args = ap.parse_args(argv)
     work = args.workdir or tempfile.mkdtemp(prefix="dem_bench_")
@@ -165,7 +170,13 @@ def main(argv=None):
         for ph in args.phases:
             steps = PHASES[ph]
             ours = run_ours(datafile, steps)
-            two = None if args.no_threads else run_ours(datafile, steps, threads=2)
+            two = None
+            if not args.no_threads:
+                ts = args.thread_steps or steps
+                one = ours if ts == steps else run_ours(datafile, ts)
+                two = run_ours(datafile, ts, threads=2)
+                two["speedup"] = two["rate"] / one["rate"]
+                two["steps_timed"] = ts
             lmp = None if args.no_lammps or not shutil.which("lmp") else run_lammps(
                 work, n, steps)
             rows.append((n, ph, ours, two, lmp))
@@ -178,8 +189,8 @@ def main(argv=None):
                          f"{ours['rate'] / lmp['rate']:.2f}, "
                          f"CPU {ours['rate_cpu'] / lmp['rate_cpu']:.2f}")
             if two:
-                line += (f" | 2 threads {two['rate']:.3g} (wall speed-up "
-                         f"x{two['rate'] / ours['rate']:.2f})")
+                line += (f" | 2 threads {two['rate']:.3g} (wall speed-up x{two['speedup']:.2f} "
+                         f"over the first {two['steps_timed']} steps)")
             print(line, flush=True)
             if lmp and lmp["ke20k"] and ours["ke20k"]:
                 dev = ours["ke20k"] / lmp["ke20k"] - 1

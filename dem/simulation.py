@@ -90,6 +90,11 @@ class Simulation:
             raise DEMInputError("dt: expected a positive time step in s or None")
         if int(threads) < 1:
             raise DEMInputError("threads: expected >= 1")
+        if int(threads) > 1:
+            # OpenMP threads that spin at barriers starve each other on a busy machine (35x
+            # slower measured at load 12 on 2 cores); sleeping waits cost little when idle.
+            # Only effective before the first parallel kernel runs in this process.
+            os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
         self.contact = contact
         self.gravity = (float(gravity[0]), float(gravity[1]))
         self.local_damping = float(local_damping)
