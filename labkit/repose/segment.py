@@ -165,6 +165,9 @@ MIN_MONOTONY, MIN_SOLIDITY, FILL_RANGE, MAX_MEAN_SLOPE_DEG = 0.97, 0.9, (0.3, 0.
 #: Highest profile, as a fraction of the pile height, within the outer 2 % of the
 #: footprint at either end (a pile's toe runs out onto the plate).
 MAX_TOE_HEIGHT = 0.2
+#: Largest rise or fall of the top profile over 3 columns, as a fraction of the pile
+#: height (a flank at 60 deg rises 5 px there; a box edge or a spur jumps).
+MAX_STEP_HEIGHT = 0.12
 
 
 def _otsu(x):
@@ -204,6 +207,10 @@ def _shape_score(mask, base):
     toe = max(float(h[:end].max()), float(h[-end:].max())) / hmax
     if toe > MAX_TOE_HEIGHT:
         return False, score, f"ends in a cliff ({toe:.0%} of the height at a toe)"
+    # nor does its surface step: a jump over 3 columns is a box edge or a spur
+    step = float(np.abs(h[3:] - h[:-3]).max()) / hmax if h.size > 3 else 0.0
+    if step > MAX_STEP_HEIGHT:
+        return False, score, f"steps by {step:.0%} of the height within 3 columns"
     if mono < MIN_MONOTONY:
         return False, score, f"not single-peaked (monotony {mono:.2f})"
     if solid < MIN_SOLIDITY:
@@ -299,7 +306,7 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
     regions reaching down to within 4 px of the edge are filled, and
     those that are one single-peaked, solid, wider-than-tall blob whose ends run out onto
     the plate (:data:`MIN_MONOTONY`, :data:`MIN_SOLIDITY`, :data:`FILL_RANGE`,
-    :data:`MAX_MEAN_SLOPE_DEG`, :data:`MAX_TOE_HEIGHT`) are kept; the
+    :data:`MAX_MEAN_SLOPE_DEG`, :data:`MAX_TOE_HEIGHT`, :data:`MAX_STEP_HEIGHT`) are kept; the
     candidate with the best shape score (monotony times solidity), then the largest area,
     wins. The outline is then refined on the colours as for the colour segmentation.
     """
