@@ -176,21 +176,23 @@ def _status_section(tasks, sands, steps) -> str:
     cls = {"done": "ok", "cached": "cached", "failed": "failed", "skipped": "skipped",
            "not given": "notgiven"}
     by = {(t["step"], t["target"]): t for t in tasks}
-    rows = []
+    def cell(t):
+        label = t["status"] + (f" {t['seconds']:.0f} s" if t["status"] == "done" else "")
+        return (f'<span class="{cls[t["status"]]}" title="{_e(t.get("error") or "")}">'
+                f"{_e(label)}</span>")
+
+    body = []
     for st in steps:
-        targets = [t for t in sands if (st, t) in by] or ["study"]
-        cells = []
-        for s in sands:
-            t = by.get((st, s)) or by.get((st, "study"))
-            if t is None:
-                cells.append("")
-                continue
-            label = t["status"] + (f" {t['seconds']:.0f} s" if t["status"] == "done" else "")
-            cells.append(f'<span class="{cls[t["status"]]}" title="{_e(t.get("error") or "")}">'
-                         f"{_e(label)}</span>")
-        del targets
-        rows.append([_e(st)] + cells)
-    grid = _table(["step"] + list(sands), rows)
+        if (st, "study") in by:  # a study-wide step: one cell across the sands
+            cells = (f'<td colspan="{max(len(sands), 1)}" style="text-align:center">'
+                     f"{cell(by[(st, 'study')])} (whole study)</td>")
+        else:
+            cells = "".join(f"<td>{cell(by[(st, s)]) if (st, s) in by else ''}</td>"
+                            for s in sands)
+        body.append(f'<tr><td class="l">{_e(st)}</td>{cells}</tr>')
+    head = "".join(f"<th>{_e(s)}</th>" for s in sands)
+    grid = (f'<table><thead><tr><th class="l">step</th>{head}</tr></thead>'
+            f"<tbody>{''.join(body)}</tbody></table>")
     bad = [t for t in tasks if t["status"] in ("failed", "skipped")]
     part = _partial_failures(tasks)
     box = ""
