@@ -12,6 +12,7 @@ __all__ = [
     "as_disks",
     "union_area_centroid",
     "rasterise_disks",
+    "coverage_disks",
     "normalise_disks",
     "rotate_disks",
     "bounding_radius",
@@ -125,6 +126,55 @@ def rasterise_disks(disks, px_per_unit: float, origin, shape) -> np.ndarray:
         dx = xs[None, c0:c1] - x
         mask[r0:r1, c0:c1] |= dx * dx + dy * dy <= r * r
     return mask
+
+
+def coverage_disks(disks, px_per_unit: float, origin, shape, supersample: int = 8) -> np.ndarray:
+    """Anti-aliased raster of the union of disks: each pixel's covered area fraction.
+
+    Same pixel grid as :func:`rasterise_disks`. Pixels farther than one pixel diagonal from
+    every circle are 0 or 1 exactly; the others are sampled on a ``supersample`` x
+    ``supersample`` sub-grid (coverage steps of ``1/supersample**2``), so the 0.5 iso-line
+    of the raster follows the true boundary to a small fraction of a pixel, where a
+    boolean raster's staircase biases the photo code's sizes by about 0.4 px.
+
+    Returns
+    -------
+    numpy.ndarray of float, values in [0, 1]
+
+    Examples
+    --------
+    >>> c = coverage_disks([[0, 0, 10]], 1.0, (-12, -12), (24, 24))
+    >>> bool(abs(c.sum() - np.pi * 100) < 0.5)      # area of a radius-10 disk, in pixels
+    True
+    """
+    d = as_disks(disks)
+    rows, cols = shape
+    ys = origin[1] + (np.arange(rows) + 0.5) / px_per_unit
+    xs = origin[0] + (np.arange(cols) + 0.5) / px_per_unit
+    # signed distance (in pixels) of each pixel centre to the nearest circle; the union is
+    # where it is negative for some disk
+    sd = np.full(shape, np.inf)
+    for x, y, r in d:
+        sd = np.minimum(sd, (np.hypot(xs[None, :] - x, ys[:, None] - y) - r) * px_per_unit)
+    cov = (sd < 0).astype(float)
+    # every circle (not only the nearest) crossing a pixel: test each against all disks
+    edge = np.zeros(shape, dtype=bool)
+    for x, y, r in d:
+        dist = (np.hypot(xs[None, :] - x, ys[:, None] - y) - r) * px_per_unit
+        edge |= np.abs(dist) <= 0.7072
+    edge &= sd <= 0.7072
+    ri, ci = np.nonzero(edge)
+    if len(ri):
+        k = int(supersample)
+        off = (np.arange(k) + 0.5) / k - 0.5
+        oy, ox = np.meshgrid(off, off, indexing="ij")
+        py = ys[ri][:, None] + oy.ravel()[None, :] / px_per_unit
+        px = xs[ci][:, None] + ox.ravel()[None, :] / px_per_unit
+        inside = np.zeros(py.shape, dtype=bool)
+        for x, y, r in d:
+            inside |= (px - x) ** 2 + (py - y) ** 2 <= r * r
+        cov[ri, ci] = inside.mean(axis=1)
+    return cov
 
 
 def normalise_disks(disks) -> tuple[np.ndarray, float, np.ndarray]:

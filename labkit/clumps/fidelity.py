@@ -1,10 +1,13 @@
 """How well a clump represents its grain: silhouette IoU, and the clump silhouette's own
 roundness and sphericity measured by the photo code (so shape is compared with shape).
 
-The clump's silhouette (the union of its disks) is rasterised at
+The clump's silhouette (the union of its disks) is rasterised, anti-aliased (each pixel's
+covered area fraction, :func:`labkit.clumps.disks.coverage_disks`), at
 :data:`SILHOUETTE_PX_PER_REQ` pixels per equivalent radius and measured by
 :func:`labkit.shape.measure_mask`, exactly as a grain in a photo is: same sub-pixel contour,
-same inscribed and enclosing circles, same corner detection.
+same inscribed and enclosing circles, same corner detection. A boolean raster would read S
+about 0.4 px / r_inscribed too low from its pixel staircase; the coverage raster's edge is
+as good as a photo's gray edge.
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from labkit.clumps.disks import as_disks, rasterise_disks, union_area_centroid
+from labkit.clumps.disks import as_disks, coverage_disks, rasterise_disks, union_area_centroid
 from labkit.errors import ComputationError
 
 __all__ = ["ClumpFidelity", "SILHOUETTE_PX_PER_REQ", "silhouette_mask", "measure_clump",
@@ -58,12 +61,18 @@ class ClumpFidelity:
         return dataclasses.asdict(self)
 
 
-def silhouette_mask(disks, px_per_req: float = SILHOUETTE_PX_PER_REQ):
+def silhouette_mask(disks, px_per_req: float = SILHOUETTE_PX_PER_REQ, coverage: bool = True):
     """Raster picture of a clump's silhouette with a free border, and its scale.
+
+    Parameters
+    ----------
+    coverage : bool
+        True (default): each pixel's covered area fraction (float in [0, 1]); False: a
+        boolean raster of the pixel centres inside.
 
     Returns
     -------
-    mask : numpy.ndarray of bool
+    mask : numpy.ndarray of float (coverage) or bool
     px_per_unit : float
         Pixels per length unit of ``disks``.
     """
@@ -73,7 +82,8 @@ def silhouette_mask(disks, px_per_req: float = SILHOUETTE_PX_PER_REQ):
     lo = (d[:, :2] - d[:, 2:]).min(axis=0) - 8.0 / ppu
     hi = (d[:, :2] + d[:, 2:]).max(axis=0) + 8.0 / ppu
     shape = (int(np.ceil((hi[1] - lo[1]) * ppu)), int(np.ceil((hi[0] - lo[0]) * ppu)))
-    return rasterise_disks(d, ppu, lo, shape), float(ppu)
+    raster = coverage_disks if coverage else rasterise_disks
+    return raster(d, ppu, lo, shape), float(ppu)
 
 
 def measure_clump(disks, px_per_req: float = SILHOUETTE_PX_PER_REQ):
