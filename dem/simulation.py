@@ -622,6 +622,10 @@ class Simulation:
         moving = bool(np.any(self._w["wvx"] != 0) or np.any(self._w["wvy"] != 0))
         check_energy = not moving and self._effects_conservative()
         e_ref = None
+        if check_energy:
+            if self._force_rebuild:
+                self._rebuild_lists()          # so the initial strain energy is counted
+            e_ref = self._mech_energy()
         done = 0
         t0 = _time.perf_counter()
         try:
@@ -634,11 +638,7 @@ class Simulation:
                     rate = done / max(_time.perf_counter() - t0, 1e-9)
                     bar.set_postfix_str(f"t={self.time:.4g} s, {rate:.3g} steps/s")
                 if check_energy:
-                    # reference taken once the contact lists exist (initial overlaps count)
-                    if e_ref is None:
-                        e_ref = self._mech_energy()
-                    else:
-                        self._check_energy(e_ref)
+                    self._check_energy(e_ref)
                 if until is not None and until(self):
                     break
         finally:
@@ -646,8 +646,25 @@ class Simulation:
                 bar.close()
         return done
 
+    def _rebuild_lists(self):
+        """Build the neighbour lists now, exactly as the kernel does at a rebuild."""
+        from dem.neighbours import build_pairs, build_wall_pairs
+
+        b, w = self._b, self._w
+        L = self._lists
+        L[0], L[1], L[2] = build_pairs(b["x"], b["y"], b["r"], b["clump"], self._skin,
+                                       L[0], L[1], L[2])
+        L[3], L[4], L[5] = build_wall_pairs(b["x"], b["y"], b["r"], w["wax"], w["way"],
+                                            w["wbx"], w["wby"], w["wact"], self._skin,
+                                            L[3], L[4], L[5])
+        b["xref"][:] = b["x"]
+        b["yref"][:] = b["y"]
+        w["wdisp"][:] = 0.0
+        self._stats["rebuilds"] += 1
+        self._force_rebuild = False
+
     def _effects_conservative(self):
-        return all(e.name != "cohesion" for e in self._effects)
+        return all(e.dissipative for e in self._effects)
 
     def _call(self, nsteps):
         b, c, w = self._b, self._c, self._w

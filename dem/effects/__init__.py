@@ -11,7 +11,8 @@ An effect is a small class registered with :func:`register_effect`. It declares
   the contact opens);
 - ``defaults``: parameter names and default values (``None`` = required);
 - ``pack(params, sim) -> np.ndarray`` turning the parameters into the float64 array the kernel
-  reads.
+  reads;
+- ``dissipative``: True if it can only remove energy (keeps the energy blow-up check on).
 
 The step kernel is composed at build time from the enabled effects (``dem._codegen``), so adding
 an effect needs no edit of the time-step loop.
@@ -31,6 +32,8 @@ class Effect:
     kernel = None
     n_history = 0
     defaults = {}
+    #: True if the effect never adds mechanical energy (the run's energy blow-up check stays on)
+    dissipative = False
 
     def __init__(self, **params):
         unknown = set(params) - set(self.defaults)

@@ -31,6 +31,7 @@ class AirDrag(Effect):
            "rho_air (kg/m^3), cd (-), linear (N s/m)")
     kind = "body"
     kernel = air_drag_body
+    dissipative = True
     n_history = 0
     defaults = {"rho_air": 1.2, "cd": 0.47, "linear": 0.0}
 

@@ -12,6 +12,7 @@ class BasePlateFriction(Effect):
     name = "base_plate_friction"
     doc = "friction (-) of every ball material against the wall material `material` (id or name)"
     kind = "config"
+    dissipative = True
     n_history = 0
     defaults = {"material": None, "friction": None}
 

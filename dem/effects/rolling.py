@@ -53,6 +53,7 @@ class RollingResistance(Effect):
            "mu_r (-) rolling coefficient, eta_r (-) damping ratio, walls: also on ball-wall")
     kind = "contact"
     kernel = rolling_contact
+    dissipative = True
     n_history = 1
     defaults = {"mu_r": None, "eta_r": 0.3, "walls": True}
 

@@ -149,3 +149,17 @@ def test_progress_bar_reports_simulated_time(capsys):
     sim.run(steps=3000, check_every=1000, progress=True)
     err = capsys.readouterr().err
     assert "3000/3000" in err and "t=0.03 s" in err and "steps/s" in err
+
+
+def test_energy_blow_up_is_detected_when_overlap_check_is_off():
+    # two touching balls, time step 3x the linear stability limit 2 sqrt(m*/k): the contact
+    # oscillation grows exponentially; with the overlap check disabled the energy check (or
+    # the NaN check) must stop the run
+    sim = dem.Simulation(contact="linear", gravity=(0.0, 0.0), max_overlap=1e9)
+    m = sim.add_material("g", density=2650.0, kn=2e5, ks=2e5)
+    sim.add_balls([0.0, 1.999e-3], [0.0, 0.0], [1e-3, 1e-3], material=m)
+    mass = 2650.0 * 4 / 3 * math.pi * 1e-9
+    sim.set_dt(3 * 2 * math.sqrt(mass / 2 / 1e5))
+    with pytest.raises(dem.InstabilityError, match="step") as exc:
+        sim.run(steps=100_000, check_every=10)
+    assert exc.value.cause in ("energy", "nan")
