@@ -307,8 +307,9 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
     those that are one single-peaked, solid, wider-than-tall blob whose ends run out onto
     the plate (:data:`MIN_MONOTONY`, :data:`MIN_SOLIDITY`, :data:`FILL_RANGE`,
     :data:`MAX_MEAN_SLOPE_DEG`, :data:`MAX_TOE_HEIGHT`, :data:`MAX_STEP_HEIGHT`) are kept; the
-    candidate with the best shape score (monotony times solidity), then the largest area,
-    wins. The outline is then refined on the colours as for the colour segmentation.
+    candidate with the best shape score (monotony times solidity, to 0.001), then the
+    first in the order above, wins. The outline is then refined on the colours as for the
+    colour segmentation.
     """
     import cv2
 
@@ -346,7 +347,7 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
             cands["darker, textured"] = cands["darker"] & textured
     low = above & (v < 4.0)
     best, reasons, cut = None, [], None
-    for name, cand0 in cands.items():
+    for order, (name, cand0) in enumerate(cands.items()):
         cand0 = (cand0 & above).astype(np.uint8)
         # growing openings cut the thin attachments (edges of clutter touching the pile,
         # a cable behind it) until one pile-shaped blob remains
@@ -356,7 +357,9 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
             found, cut_here = _pile_components(cand, low, base, H, W, name, reasons, source)
             cut = cut or cut_here
             if found is not None:
-                key = (round(found[0], 3), found[1])
+                # the best shape score, then the plain brighter/darker candidates (sharp
+                # edges) before the textured ones (edges blurred by the texture window)
+                key = (round(found[0], 3), -order)
                 if best is None or key > best[0]:
                     best = (key, name, found)
                 break
