@@ -19,7 +19,9 @@ inscribed radius. It differs where that method is known to be weak:
 * the grown arc's ends, where the tangent sides leave the circle by less than the
   tolerance, are trimmed before the final fit, which removes the radius bias of a
   tolerance-based fit; arcs split by one noisy point are merged, slivers dropped;
-* corners touching an artificial cut (watershed split of touching grains) are excluded.
+* corners running along an artificial cut (watershed split of touching grains) are
+  excluded (more than :data:`CUT_FRACTION` of the arc on the cut; a real corner that only
+  reaches the cut at its ends, such as a split disc's round side, is kept).
 
 Constants below are the method's only parameters; they are relative to r_inscribed.
 
@@ -44,7 +46,7 @@ from labkit.shape.geometry import Circle
 
 __all__ = ["Corner", "corner_circles", "roundness_from_corners",
            "CURVATURE_SMOOTHING", "CORNER_CURVATURE", "FIT_TOLERANCE", "FIT_TOLERANCE_PX",
-           "CORNER_MAX_RADIUS"]
+           "CORNER_MAX_RADIUS", "CUT_FRACTION"]
 
 #: Gaussian smoothing (std. dev. along the outline) of the curve used to *find* corners,
 #: as a fraction of r_inscribed.
@@ -52,6 +54,9 @@ CURVATURE_SMOOTHING = 0.05
 #: A corner is a convex stretch whose smoothed curvature exceeds this many 1/r_inscribed
 #: (Wadell: corners are sharper than the inscribed circle; a stadium's end is exactly 1).
 CORNER_CURVATURE = 0.75
+#: A corner with more than this fraction of its arc on (or within 2 px of) an artificial
+#: cut is an artefact of the cut and excluded from R.
+CUT_FRACTION = 0.1
 #: Largest distance of a corner's points from its circle, fraction of r_inscribed ...
 FIT_TOLERANCE = 0.002
 #: ... but not below this many pixels (the noise of a sub-pixel contour).
@@ -209,8 +214,10 @@ def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
         taken[idx] = True
         excluded = False
         if cut is not None:
-            # the cut mask is already 2 px wider than the cut: test the arc itself
-            excluded = bool(cut[idx].any())
+            # a corner made by the cut runs along it for a good part of its arc (measured:
+            # 30-66 % of it, the mask being 2 px wider than the cut); a real corner grown
+            # up to the cut only touches it at its ends (a split disc's round side: 2-3 %)
+            excluded = float(cut[idx].mean()) > CUT_FRACTION
         corners.append(Corner(circ.x, circ.y, min(circ.r, r_in), int(lo % n), int(hi % n),
                               excluded))
     corners.sort(key=lambda k: k.start)
