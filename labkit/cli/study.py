@@ -16,8 +16,9 @@ def register(subparsers) -> None:
                     "-> validate and diagnose on the study described by DIR/study.toml, "
                     "reusing every result already computed in the output folder (a rerun "
                     "after an interruption resumes), and write OUT/report.html (offline, "
-                    "figures embedded). A failure in one sand's data is reported on the page; "
-                    "the rest of the study completes and the exit code is 1.")
+                    "figures embedded). A failure in one sand's data (a sheet, a photo, a pour "
+                    "the DEM could not finish) is reported on the page; the rest of the study "
+                    "completes and the exit code is 1.")
     p.add_argument("dir", metavar="DIR", help="study folder holding study.toml (or the file)")
     p.add_argument("--preset", choices=["quick", "paper"], default=None,
                    help="DEM preset: quick (a few hundred grains, for demos) or paper (the "

@@ -45,7 +45,7 @@ import pandas as pd  # noqa: E402
 
 from labkit.fileio import write_text  # noqa: E402
 
-__all__ = ["build_report", "read_reference", "SIEVE_RANGES"]
+__all__ = ["build_report", "partial_failures", "read_reference", "SIEVE_RANGES"]
 
 #: The thesis's three sieve ranges of the shape tables (Tables 4.1-4.3).
 SIEVE_RANGES = ("No.10-No.16", "No.16-No.40", "No.40-No.70")
@@ -85,7 +85,7 @@ def _num(x, nd=2) -> str:
     return _e(x)
 
 
-def _partial_failures(tasks) -> list[str]:
+def partial_failures(tasks) -> list[str]:
     """What failed inside tasks that completed: photos that could not be read, gradings the
     DEM could not pour, rows the validation left out."""
     out = []
@@ -194,7 +194,7 @@ def _status_section(tasks, sands, steps) -> str:
     grid = (f'<table><thead><tr><th class="l">step</th>{head}</tr></thead>'
             f"<tbody>{''.join(body)}</tbody></table>")
     bad = [t for t in tasks if t["status"] in ("failed", "skipped")]
-    part = _partial_failures(tasks)
+    part = partial_failures(tasks)
     box = ""
     if bad or part:
         items = "".join(f"<li><b>{_e(t['step'])} / {_e(t['target'])}</b> ({_e(t['status'])}): "

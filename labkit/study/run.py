@@ -34,9 +34,19 @@ class StudyResult:
     preset: str
 
     @property
+    def partial_failures(self) -> list[str]:
+        """Parts that failed inside completed tasks (a photo, a grading the DEM could not
+        pour, a row the validation left out)."""
+        from labkit.study.report import partial_failures
+
+        return partial_failures([t.to_dict() for t in self.tasks])
+
+    @property
     def complete(self) -> bool:
-        """True when no task failed or was skipped (``not given`` is fine)."""
-        return all(t.status in ("done", "cached", "not given") for t in self.tasks)
+        """True when no task failed or was skipped (``not given`` is fine) and nothing
+        failed inside a task."""
+        return (all(t.status in ("done", "cached", "not given") for t in self.tasks)
+                and not self.partial_failures)
 
     def summary(self) -> dict:
         """The JSON document of ``labkit study --json``."""
@@ -49,6 +59,7 @@ class StudyResult:
                 "failures": [{"step": t.step, "target": t.target, "status": t.status,
                               "error": t.error} for t in self.tasks
                              if t.status in ("failed", "skipped")],
+                "partial_failures": self.partial_failures,
                 "tasks": [{"step": t.step, "target": t.target, "status": t.status,
                            "seconds": round(t.seconds, 2)} for t in self.tasks]}
 
@@ -59,6 +70,8 @@ class StudyResult:
                  + f"; {s['seconds']:.1f} s ({s['preset']} preset)"]
         for f in s["failures"]:
             lines.append(f"  {f['status']}: {f['step']} {f['target']}: {f['error']}")
+        for p in s["partial_failures"]:
+            lines.append(f"  part failed: {p}")
         return "\n".join(lines)
 
 

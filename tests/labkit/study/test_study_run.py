@@ -106,7 +106,12 @@ def test_whole_chain_cli_resume_and_browser(make_study, tmp_path):
     code = main(["study", str(study_dir), "--preset", "quick", "--out", str(out)])
     t = _tasks(out)
     bad = {k: v["error"] for k, v in t.items() if v["status"] not in ("done", "cached")}
-    assert code == 0, bad
+    assert not bad, bad
+    # exit 1 only for a part that failed inside a task (here: a pour the DEM could not
+    # finish), and then the page says which
+    report = out / "report.html"
+    assert code in (0, 1)
+    assert (code == 1) == ("with these parts failed" in report.read_text())
     cal = t[("calibrate", "Crushed")]["data"]
     poured = [g for g in cal["gradings"] if g["curve"]]
     assert poured, cal
@@ -128,10 +133,9 @@ def test_whole_chain_cli_resume_and_browser(make_study, tmp_path):
     assert val["rmse_deg"] == pytest.approx((sum(x * x for x in res) / len(res)) ** 0.5)
     assert t[("diagnose", "study")]["data"]["verdict"]
     # resume: a second run through the CLI computes nothing
-    code = main(["study", str(study_dir), "--out", str(out), "--json"])
-    assert code == 0
+    again = main(["study", str(study_dir), "--out", str(out), "--json"])
+    assert again == code
     assert {v["status"] for v in _tasks(out).values()} == {"cached"}
-    report = out / "report.html"
     if find_chromium() is None:
         pytest.skip("chromium is not installed (Debian: apt-get install chromium)")
     seen = load_page(report, out / "report_screenshot.png")
