@@ -165,3 +165,14 @@ def test_missing_data_is_not_given_and_skips_dependants(two_sand_study, tmp_path
     res = _by(run_chain(ctx, steps, log=None))
     assert res[("sum", "B")].status == "not given"
     assert res[("double", "B")].error == "needs sum, which was not given"
+
+
+def test_only_recomputes_the_named_step(two_sand_study, tmp_path):
+    ctx = ChainContext(two_sand_study, tmp_path / "out")
+    run_chain(ctx, STEPS, log=None)
+    CALLS.clear()
+    res = _by(run_chain(ctx, STEPS, log=None, only={"double"}))
+    assert sorted(CALLS) == [("double", "A"), ("double", "B")]
+    assert res[("sum", "A")].status == "cached" and res[("double", "A")].status == "done"
+    # same result, same key: the study-wide step stays cached
+    assert res[("all", STUDY)].status == "cached"
