@@ -16,7 +16,9 @@ Angelidakis et al. 2021, followed by a least-squares fit):
    :data:`FIT_POINTS` points spaced evenly along the outline is its signed distance to the
    union, ``min_i(|p - c_i| - r_i)``, which is negative where a disk sticks out and positive
    where the grain is not covered. Radii stay above ``min_radius`` (a fraction of the
-   equivalent radius). The refined set is kept only if its area IoU beats the greedy one.
+   equivalent radius). The refined set is kept only if its area IoU beats the greedy one
+   and it is still one body under the minimum-overlap rule (on an elongated grain the
+   unconstrained fit can pull the disks apart, one to each end).
 4. The disks are scaled so that their union has unit area, with its centroid at the origin.
 
 N is either fixed or the smallest N whose IoU reaches a target.
@@ -266,6 +268,21 @@ class ClumpPacker:
         b = rasterise_disks(disks, ppu, lo, shape)
         return float(np.count_nonzero(a & b) / np.count_nonzero(a | b))
 
+    def _connected(self, disks: np.ndarray) -> bool:
+        """Whether the disks are one body under the greedy rule: linked pairs overlap by
+        at least ``min_overlap`` of the smaller radius."""
+        d = np.asarray(disks, float)
+        cc = np.hypot(d[:, None, 0] - d[None, :, 0], d[:, None, 1] - d[None, :, 1])
+        link = (d[:, None, 2] + d[None, :, 2] - cc
+                >= self.min_overlap * np.minimum(d[:, None, 2], d[None, :, 2]) - 1e-12)
+        seen = np.zeros(len(d), bool)
+        seen[0] = True
+        while True:
+            grown = seen | link[seen].any(axis=0)
+            if (grown == seen).all():
+                return bool(seen.all())
+            seen = grown
+
     @property
     def n_available(self) -> int:
         """How many disks the greedy stage placed before running out of useful area."""
@@ -339,6 +356,11 @@ class ClumpPacker:
         for start in starts:
             tries = [start, self._refine(start)] if refine else [start]
             for cand in tries:
+                # the fit has no overlap constraint: on an elongated grain it can pull the
+                # disks apart (one per end); such a set is not one body. The greedy start
+                # always is, so one candidate is always left.
+                if cand is not starts[0] and not self._connected(cand):
+                    continue
                 iou = self._iou(cand)
                 if iou > best_iou:
                     best, best_iou = cand, iou
