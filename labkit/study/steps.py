@@ -532,7 +532,7 @@ def study_model(ctx, upstream, sands) -> dict:
     return d
 
 
-def _validation(ctx, upstream, workdir, diagnose: bool):
+def _validation(ctx, upstream, workdir, diagnose: bool, exclude=()):
     import pandas as pd
 
     from labkit.validation import ModelFile, read_measurements, validate, write_model
@@ -545,8 +545,12 @@ def _validation(ctx, upstream, workdir, diagnose: bool):
         if col not in meas.columns:
             raise InputError(f"missing column {col!r}", file=ctx.study.measurements,
                              field=col)
-    # rows whose sand and grading the DEM could pour (the calibration step's curve)
-    ok = {(s, g["grading"]) for s in sands for g in cal[s].get("gradings", []) if g["curve"]}
+    # rows whose sand and grading the DEM poured at every sweep point (a mix that goes
+    # unstable at one friction would stop the whole validation later)
+    n_points = len(_settings(ctx)["values"])
+    ok = {(s, g["grading"]) for s in sands for g in cal[s].get("gradings", [])
+          if len(g["curve"]) == n_points}
+    ok -= set(exclude)
     keep = [(a, b) in ok for a, b in zip(meas["sand"], meas["grading"], strict=True)]
     left_out = sorted({f"{a} {b}" for (a, b), k in
                        zip(zip(meas["sand"], meas["grading"], strict=True), keep, strict=True)
@@ -569,6 +573,23 @@ def _validation(ctx, upstream, workdir, diagnose: bool):
     return res, predict, left_out
 
 
+def _validation_robust(ctx, upstream, workdir, diagnose: bool):
+    """:func:`_validation`, leaving out a sand and grading whose pour the DEM cannot finish
+    at some parameter value (named by the error), and trying again."""
+    import re
+
+    exclude = []
+    while True:
+        try:
+            res, predict, left_out = _validation(ctx, upstream, workdir, diagnose, exclude)
+            return res, predict, sorted(set(left_out) | {f"{a} {b}" for a, b in exclude})
+        except ComputationError as exc:
+            m = re.match(r"\s*([^/\s:]+)/([^/\s:]+)/", str(exc))
+            if m is None or (m.group(1), m.group(2)) in exclude:
+                raise
+            exclude.append((m.group(1), m.group(2)))
+
+
 def _covariates(upstream, sand, grading) -> dict:
     """The grain properties a residual may follow: R and S (No.16-40, else the first range
     measured), and Cu and D50 of the grading's sieve sample."""
@@ -587,7 +608,7 @@ def _covariates(upstream, sand, grading) -> dict:
 
 
 def _validate_run(ctx, target, upstream, workdir):
-    res, predict, left_out = _validation(ctx, upstream, workdir, diagnose=False)
+    res, predict, left_out = _validation_robust(ctx, upstream, workdir, diagnose=False)
     pred = res.predictions()
     summ = res.summary()
     rows = [{"sand": r["sand"], "grading": r["grading"], "measured_deg": r["measured_deg"],
@@ -607,7 +628,7 @@ def _validate_run(ctx, target, upstream, workdir):
 def _diagnose_run(ctx, target, upstream, workdir):
     # The calibration's runs are in the store, so re-validating costs only the signature
     # runs; the validate step's cache keeps the two steps resumable separately.
-    res, predict, _ = _validation(ctx, upstream, workdir, diagnose=True)
+    res, predict, _ = _validation_robust(ctx, upstream, workdir, diagnose=True)
     d = res.diagnosis.to_dict()
     cands = []
     for r in d["ranking"]:
