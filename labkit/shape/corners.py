@@ -73,6 +73,10 @@ RESIDUAL_WINDOW_PX = 0.0
 MERGE_TOLERANCE = 3.0
 #: A corner boxed in by two others and turning less than this (radians) is a sliver.
 MIN_FRAGMENT_TURN = 0.2
+#: An arc turning less than this (radians) that starts where a corner at least
+#: :data:`TAIL_RADIUS_RATIO` times sharper ends is that corner's tail, not a corner.
+TAIL_TURN = 0.5
+TAIL_RADIUS_RATIO = 1.25
 #: Multiple of the expected overshoot sqrt(2 r tol) trimmed off each end of a grown arc
 #: before the final fit (1 is the geometric estimate; 1.5 also drops the blurred tangent
 #: transition, chosen on synthetic photos: bias +0.003 at 70 px instead of +0.005).
@@ -234,8 +238,16 @@ def _drop_fragments(corners, n, ds):
     for i, c in enumerate(corners):
         prev, nxt = corners[i - 1], corners[(i + 1) % len(corners)]
         span = ((c.stop - c.start) % n + 1) * ds
-        boxed = (c.start - prev.stop) % n <= 2 and (nxt.start - c.stop) % n <= 2
-        if boxed and span / max(c.r, 1e-300) < MIN_FRAGMENT_TURN:
+        after_prev = (c.start - prev.stop) % n <= 2
+        before_next = (nxt.start - c.stop) % n <= 2
+        turn = span / max(c.r, 1e-300)
+        if after_prev and before_next and turn < MIN_FRAGMENT_TURN:
+            continue
+        # the tail of a corner (where it eases into a straight side, noise can end its arc
+        # early): a flatter arc, turning little, right next to a sharper corner
+        if turn < TAIL_TURN and any(
+                adj and nb is not c and nb.r * TAIL_RADIUS_RATIO < c.r
+                for adj, nb in ((after_prev, prev), (before_next, nxt))):
             continue
         keep.append(c)
     return keep
