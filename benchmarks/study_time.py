@@ -2,8 +2,8 @@
 
 Runs ``labkit study samples/study --preset quick --out OUT`` (a fresh OUT), prints the wall
 time of each step and the total, then reruns it to show the resumed (all cached) cost. With
-``--paper-estimate`` it also times one paper-preset pour of each grading and multiplies by the
-number of DEM runs the quick study made, as an estimate of what ``--preset paper`` costs.
+``--paper-estimate`` it also prints the number of DEM pours the quick study made and points to
+the paper preset's projected cost per pour.
 
 Rerun: ``python benchmarks/study_time.py [--out /tmp/study_bench] [--paper-estimate]``
 """
@@ -54,16 +54,12 @@ def main(argv=None) -> int:
     again = _run(out)
     print(f"rerun (everything reused from {out}/cache): {again:.1f} s")
     if args.paper_estimate:
-        from labkit.simulate import ReposeConfig, RunStore, run_repose
+        from labkit.simulate import RunStore
 
         n_runs = len(RunStore(out / "store.sqlite"))
-        for grading in ("uniform", "well"):
-            t0 = time.perf_counter()
-            run_repose(ReposeConfig(sand="Sile", grading=grading, preset="paper",
-                                    friction=0.6), seed=0)
-            one = time.perf_counter() - t0
-            print(f"paper preset, one {grading} pour: {one:.0f} s; the quick study's "
-                  f"{n_runs} DEM runs at this cost on 2 cores: ~{n_runs * one / 2 / 60:.0f} min")
+        print(f"the quick study made {n_runs} DEM pours; the paper preset makes more (8 "
+              "sweep points x 3 seeds per grading, 6 Gauss-Newton steps); its cost per pour "
+              "(2,000 clumps) is projected by: python benchmarks/repose_sweep_table72.py")
     print(f"rerun: python benchmarks/study_time.py --out {out}"
           + (" --paper-estimate" if args.paper_estimate else ""))
     return 0
