@@ -71,3 +71,59 @@ def output_stem(path: Path, used: set) -> str:
         stem, n = f"{path.stem}_{n}", n + 1
     used.add(stem)
     return stem
+
+
+def process_sheets(command: str, args, sheets, analyse, write, print_table,
+                   check_message) -> int:
+    """Analyse each sheet, write its outputs, print or emit the results; return the exit code.
+
+    A bad sheet (``InputError``) is reported on stderr and skipped, the others are still
+    processed; exit 2 when any sheet was bad, else 1 when a result failed a check of the
+    standard (``result.accepted`` false), else 0.
+
+    Parameters
+    ----------
+    command : str
+        Subcommand name, for the messages.
+    args : argparse.Namespace
+        Parsed arguments (``out``, ``json``).
+    sheets : list of Path
+        Sheets to process.
+    analyse : callable
+        ``analyse(sheet) -> list of results`` (each with ``to_dict``, ``accepted``,
+        ``source``, ``sample``).
+    write : callable
+        ``write(folder, stem, results)`` writes one sheet's files.
+    print_table : callable
+        ``print_table(sheet, results)`` prints the human table.
+    check_message : callable
+        ``check_message(result) -> str`` says why a result failed its check.
+    """
+    done, failures = [], []
+    for sheet in sheets:
+        try:
+            results = analyse(sheet)
+        except InputError as exc:
+            failures.append(sheet)
+            print(f"labkit {command}: error: {exc}", file=sys.stderr)
+            continue
+        done.append((sheet, results))
+    folder = out_dir(args) if done else None
+    used: set = set()
+    everything = []
+    for sheet, results in done:
+        write(folder, output_stem(sheet, used), results)
+        everything.extend(results)
+        if not args.json:
+            print_table(sheet, results)
+    if args.json:
+        emit_json([r.to_dict() for r in everything])
+    failed_checks = [r for r in everything if not r.accepted]
+    for r in failed_checks:
+        print(f"labkit {command}: check failed: {r.source}: sample {r.sample!r}: "
+              + check_message(r), file=sys.stderr)
+    if failures:
+        print(f"labkit {command}: {len(failures)} of {len(sheets)} sheets failed: "
+              + ", ".join(map(str, failures)), file=sys.stderr)
+        return 2
+    return 1 if failed_checks else 0

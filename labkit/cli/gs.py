@@ -10,11 +10,10 @@ still written, ``accepted: false``), 2 when a sheet is bad (nothing written for 
 from __future__ import annotations
 
 import argparse
-import sys
 
 import pandas as pd
 
-from labkit.cli._common import add_common_options, emit_json, expand_sheets, out_dir, output_stem
+from labkit.cli._common import add_common_options, expand_sheets, process_sheets
 from labkit.errors import InputError
 from labkit.fileio import write_csv, write_json
 from labkit.lab import rules
@@ -78,6 +77,14 @@ def print_table(sheet, results) -> None:
             print(f"  {r.sample}: note: {w}")
 
 
+def _write_outputs(folder, stem, results) -> None:
+    trials = [{"sample": r.sample, **t.to_dict()} for r in results for t in r.trials]
+    write_csv(folder / f"{stem}_gs_summary.csv",
+              pd.DataFrame([_summary_row(r) for r in results]), float_format=CSV_FLOAT)
+    write_csv(folder / f"{stem}_gs_trials.csv", pd.DataFrame(trials), float_format=CSV_FLOAT)
+    write_json(folder / f"{stem}_gs.json", [r.to_dict() for r in results])
+
+
 def run(args) -> int:
     from labkit.lab.gs import analyse_pycnometer_sheet
 
@@ -85,38 +92,9 @@ def run(args) -> int:
     if not sheets:
         raise InputError("no .csv or .xlsx sheets found in " + ", ".join(args.sheets))
     range_limit = args.range_limit if args.range_limit and args.range_limit > 0 else None
-    done, failures = [], []
-    for sheet in sheets:
-        try:
-            results = analyse_pycnometer_sheet(sheet, spread_limit_percent=args.spread_limit,
-                                               range_limit=range_limit)
-        except InputError as exc:
-            failures.append(sheet)
-            print(f"labkit gs: error: {exc}", file=sys.stderr)
-            continue
-        done.append((sheet, results))
-    folder = out_dir(args) if done else None
-    used: set = set()
-    everything = []
-    for sheet, results in done:
-        stem = output_stem(sheet, used)
-        trials = [{"sample": r.sample, **t.to_dict()} for r in results for t in r.trials]
-        write_csv(folder / f"{stem}_gs_summary.csv",
-                  pd.DataFrame([_summary_row(r) for r in results]), float_format=CSV_FLOAT)
-        write_csv(folder / f"{stem}_gs_trials.csv", pd.DataFrame(trials),
-                  float_format=CSV_FLOAT)
-        write_json(folder / f"{stem}_gs.json", [r.to_dict() for r in results])
-        everything.extend(results)
-        if not args.json:
-            print_table(sheet, results)
-    if args.json:
-        emit_json([r.to_dict() for r in everything])
-    bad = [r for r in everything if not r.accepted]
-    for r in bad:
-        print(f"labkit gs: check failed: {r.source}: sample {r.sample!r}: "
-              + "; ".join(r.warnings), file=sys.stderr)
-    if failures:
-        print(f"labkit gs: {len(failures)} of {len(sheets)} sheets failed: "
-              + ", ".join(map(str, failures)), file=sys.stderr)
-        return 2
-    return 1 if bad else 0
+    return process_sheets(
+        "gs", args, sheets,
+        analyse=lambda sheet: analyse_pycnometer_sheet(
+            sheet, spread_limit_percent=args.spread_limit, range_limit=range_limit),
+        write=_write_outputs, print_table=print_table,
+        check_message=lambda r: "; ".join(r.warnings))

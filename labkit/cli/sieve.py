@@ -10,12 +10,11 @@ limit; the files are still written and the JSON says ``accepted: false``), 2 whe
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import pandas as pd
 
-from labkit.cli._common import add_common_options, emit_json, expand_sheets, out_dir, output_stem
+from labkit.cli._common import add_common_options, expand_sheets, process_sheets
 from labkit.errors import InputError
 from labkit.fileio import save_figure, write_csv, write_json
 from labkit.lab import rules
@@ -124,31 +123,11 @@ def run(args) -> int:
     sheets = expand_sheets(args.sheets, column="sieve")
     if not sheets:
         raise InputError("no .csv or .xlsx sheets found in " + ", ".join(args.sheets))
-    done, failures = [], []
-    for sheet in sheets:
-        try:
-            results = analyse_sieve_sheet(sheet, sieving_loss_limit_percent=args.loss_limit)
-        except InputError as exc:
-            failures.append(sheet)
-            print(f"labkit sieve: error: {exc}", file=sys.stderr)
-            continue
-        done.append((sheet, results))
-    folder = out_dir(args) if done else None
-    used: set = set()
-    everything = []
-    for sheet, results in done:
-        write_outputs(folder, output_stem(sheet, used), results, not args.no_figure)
-        everything.extend(results)
-        if not args.json:
-            print_table(sheet, results)
-    if args.json:
-        emit_json([r.to_dict() for r in everything])
-    failed_checks = [r for r in everything if not r.accepted]
-    for r in failed_checks:
-        print(f"labkit sieve: check failed: {r.source}: sample {r.sample!r}: "
-              + "; ".join(w for w in r.warnings if "exceeds" in w), file=sys.stderr)
-    if failures:
-        print(f"labkit sieve: {len(failures)} of {len(sheets)} sheets failed: "
-              + ", ".join(map(str, failures)), file=sys.stderr)
-        return 2
-    return 1 if failed_checks else 0
+    return process_sheets(
+        "sieve", args, sheets,
+        analyse=lambda sheet: analyse_sieve_sheet(
+            sheet, sieving_loss_limit_percent=args.loss_limit),
+        write=lambda folder, stem, results: write_outputs(folder, stem, results,
+                                                          not args.no_figure),
+        print_table=print_table,
+        check_message=lambda r: "; ".join(w for w in r.warnings if "exceeds" in w))
