@@ -28,7 +28,7 @@ from dem.contact_laws import {law} as normal_law
 
 @njit(cache={cache}, parallel={parallel}, error_model="numpy")
 def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
-              x, y, vx, vy, w, th, r, inv_m, inv_I, mb, mat, clump, m_el, I_el,
+              x, y, vx, vy, w, th, r, rchk, inv_m, inv_I, mb, mat, clump, m_el, I_el,
               xref, yref, fx, fy, mz,
               cx, cy, cvx, cvy, cw, cth, c_inv_m, c_inv_I, c_start, c_count, c_members,
               dx0, dy0,
@@ -90,7 +90,7 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
                 ny = dyy / d
                 li = ri - 0.5 * ov
                 lj = rj - 0.5 * ov
-                rmin = min(ri, rj)
+                rmin = min(rchk[i], rchk[j])
                 if ov > max_ov * rmin and chunk_bad[c, 0] == 0.0:
                     chunk_bad[c, 0] = 1.0
                     chunk_bad[c, 1] = i
@@ -169,11 +169,11 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
                 ny = dyy / d
                 li = ri - 0.5 * ov
                 lj = 0.0
-                if ov > max_ov * ri and chunk_bad[c, 0] == 0.0:
+                if ov > max_ov * rchk[i] and chunk_bad[c, 0] == 0.0:
                     chunk_bad[c, 0] = 2.0
                     chunk_bad[c, 1] = i
                     chunk_bad[c, 2] = wl
-                    chunk_bad[c, 3] = ov / ri
+                    chunk_bad[c, 3] = ov / rchk[i]
                 dvx = wvx[wl] - vx[i]
                 dvy = wvy[wl] - vy[i]
                 vn = dvx * nx + dvy * ny

@@ -62,7 +62,8 @@ class Simulation:
     seed : int
         Recorded with the state (the engine itself draws no random numbers).
     max_overlap : float
-        Overlap / smaller radius above which the run stops as unstable.
+        Overlap / smaller body radius above which the run stops as unstable (a clump
+        member is measured against its clump's largest member, not its own radius).
     tangential_damping : float
         Viscous shear damping as a fraction of the normal damping coefficient.
 
@@ -116,7 +117,10 @@ class Simulation:
         z = np.zeros(0)
         zi = np.zeros(0, np.int64)
         # balls (every disk, free or clump member)
-        self._b = {k: z.copy() for k in ("x", "y", "vx", "vy", "w", "th", "r", "inv_m",
+        # rchk: the radius the overlap check measures against: the ball's own for a free
+        # ball, its clump's largest member for a clump member (a small member half buried
+        # in its own clump may legitimately overlap a neighbour by more than its radius)
+        self._b = {k: z.copy() for k in ("x", "y", "vx", "vy", "w", "th", "r", "rchk", "inv_m",
                                            "inv_I", "mb", "m_el", "I_el", "xref", "yref",
                                            "dx0", "dy0")}
         self._b["mat"] = zi.copy()
@@ -253,9 +257,9 @@ class Simulation:
         return m, _BETA[self.inertia] * m * r**2
 
     def _append_balls(self, x, y, r, mat, clump, vx, vy, w, th, mb, inv_m, inv_I, m_el, I_el,
-                      dx0, dy0):
+                      dx0, dy0, rchk=None):
         b = self._b
-        new = {"x": x, "y": y, "r": r, "vx": vx, "vy": vy, "w": w, "th": th, "mb": mb,
+        new = {"x": x, "y": y, "r": r, "rchk": r if rchk is None else rchk, "vx": vx, "vy": vy, "w": w, "th": th, "mb": mb,
                "inv_m": inv_m, "inv_I": inv_I, "m_el": m_el, "I_el": I_el, "xref": x.copy(),
                "yref": y.copy(), "dx0": dx0, "dy0": dy0,
                "mat": np.full(x.shape[0], mat, np.int64), "clump": clump.astype(np.int64)}
@@ -337,7 +341,7 @@ class Simulation:
                 x[k] + ox, y[k] + oy, rr, mat, np.full(nm, cid), vx[k] - om[k] * oy,
                 vy[k] + om[k] * ox, np.full(nm, om[k]), np.full(nm, ang[k]),
                 np.full(nm, mass), np.zeros(nm), np.zeros(nm), m_el, I_el, off[:, 0],
-                off[:, 1])
+                off[:, 1], rchk=np.full(nm, rr.max()))
             c = self._c
             vals = {"cx": x[k], "cy": y[k], "cvx": vx[k], "cvy": vy[k], "cw": om[k],
                     "cth": ang[k], "c_inv_m": 1.0 / mass, "c_inv_I": 1.0 / inert,
@@ -673,7 +677,7 @@ class Simulation:
         out = self._kernel(
             int(nsteps), self.dt, self.gravity[0], self.gravity[1], self.local_damping,
             self.max_overlap, self._skin,
-            b["x"], b["y"], b["vx"], b["vy"], b["w"], b["th"], b["r"], b["inv_m"], b["inv_I"],
+            b["x"], b["y"], b["vx"], b["vy"], b["w"], b["th"], b["r"], b["rchk"], b["inv_m"], b["inv_I"],
             b["mb"], b["mat"], b["clump"], b["m_el"], b["I_el"], b["xref"], b["yref"],
             self._fx, self._fy, self._mz,
             c["cx"], c["cy"], c["cvx"], c["cvy"], c["cw"], c["cth"], c["c_inv_m"],
@@ -698,7 +702,8 @@ class Simulation:
         if code == 1:
             i, j, f = int(status[2]), int(status[3]), status[4]
             msg = (f"DEM unstable at step {step}: overlap of balls {i} and {j} is {f:.2f} of the "
-                   f"smaller radius (limit {self.max_overlap}); likely cause: time step "
+                   f"smaller body radius (limit {self.max_overlap}; a clump member counts its "
+                   "clump's largest member); likely cause: time step "
                    f"{self.dt:.3g} s too large for the contact stiffness or impact speed "
                    f"(critical step {self.critical_time_step():.3g} s) or overlapping initial "
                    "positions")
@@ -706,7 +711,7 @@ class Simulation:
         elif code == 2:
             i, wl, f = int(status[2]), int(status[3]), status[4]
             msg = (f"DEM unstable at step {step}: ball {i} overlaps wall {wl} by {f:.2f} of its "
-                   f"radius (limit {self.max_overlap}); likely cause: time step {self.dt:.3g} s "
+                   f"body radius (limit {self.max_overlap}); likely cause: time step {self.dt:.3g} s "
                    "too large, a wall moving too fast, or a ball placed through a wall")
             cause = "overlap"
         else:

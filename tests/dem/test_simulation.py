@@ -163,3 +163,26 @@ def test_energy_blow_up_is_detected_when_overlap_check_is_off():
     with pytest.raises(dem.InstabilityError, match="step") as exc:
         sim.run(steps=100_000, check_every=10)
     assert exc.value.cause in ("energy", "nan")
+
+
+def test_overlap_check_measures_a_clump_member_against_its_clump():
+    # clump: a 1 mm disk at the origin and a 0.2 mm disk at x = 0.9 mm, buried in it
+    # (0.9 + 0.2 = 1.1 mm, 0.1 mm beyond the big disk). A free 1 mm ball at x = 1.95 mm
+    # overlaps the small member by 0.2 + 1.0 - (1.95 - 0.9) = 0.15 mm = 0.75 of its own
+    # radius, but only 0.15 of the clump's largest member (1 mm): not an instability.
+    def sim_with(ball_x):
+        sim = dem.Simulation(contact="linear", gravity=(0.0, 0.0), dt=1e-7)
+        m = sim.add_material("g", density=2650.0, kn=1e3, ks=1e3)
+        tpl = np.array([[0.0, 0.0, 1e-3], [0.9e-3, 0.0, 0.2e-3]])
+        cen = dem.clump_mass_properties(tpl, 2650.0)[1]
+        sim.add_clumps([tpl], [0], [cen[0]], [cen[1]], material=m)
+        sim.add_balls([ball_x], [0.0], [1e-3], material=m)
+        return sim
+
+    sim_with(1.95e-3).run(steps=5)
+    # the same overlap between two free 1 mm balls (0.75 of the radius) is still refused
+    sim = dem.Simulation(contact="linear", gravity=(0.0, 0.0), dt=1e-7)
+    m = sim.add_material("g", density=2650.0, kn=1e3, ks=1e3)
+    sim.add_balls([0.0, 1.25e-3], [0.0, 0.0], [1e-3, 1e-3], material=m)
+    with pytest.raises(dem.InstabilityError, match="0.75 of the smaller body radius"):
+        sim.run(steps=5)
