@@ -259,7 +259,8 @@ class Simulation:
     def _append_balls(self, x, y, r, mat, clump, vx, vy, w, th, mb, inv_m, inv_I, m_el, I_el,
                       dx0, dy0, rchk=None):
         b = self._b
-        new = {"x": x, "y": y, "r": r, "rchk": r if rchk is None else rchk, "vx": vx, "vy": vy, "w": w, "th": th, "mb": mb,
+        new = {"x": x, "y": y, "r": r, "rchk": r if rchk is None else rchk, "vx": vx,
+               "vy": vy, "w": w, "th": th, "mb": mb,
                "inv_m": inv_m, "inv_I": inv_I, "m_el": m_el, "I_el": I_el, "xref": x.copy(),
                "yref": y.copy(), "dx0": dx0, "dy0": dy0,
                "mat": np.full(x.shape[0], mat, np.int64), "clump": clump.astype(np.int64)}
@@ -677,7 +678,8 @@ class Simulation:
         out = self._kernel(
             int(nsteps), self.dt, self.gravity[0], self.gravity[1], self.local_damping,
             self.max_overlap, self._skin,
-            b["x"], b["y"], b["vx"], b["vy"], b["w"], b["th"], b["r"], b["rchk"], b["inv_m"], b["inv_I"],
+            b["x"], b["y"], b["vx"], b["vy"], b["w"], b["th"], b["r"], b["rchk"], b["inv_m"],
+            b["inv_I"],
             b["mb"], b["mat"], b["clump"], b["m_el"], b["I_el"], b["xref"], b["yref"],
             self._fx, self._fy, self._mz,
             c["cx"], c["cy"], c["cvx"], c["cvy"], c["cw"], c["cth"], c["c_inv_m"],
@@ -711,8 +713,9 @@ class Simulation:
         elif code == 2:
             i, wl, f = int(status[2]), int(status[3]), status[4]
             msg = (f"DEM unstable at step {step}: ball {i} overlaps wall {wl} by {f:.2f} of its "
-                   f"body radius (limit {self.max_overlap}); likely cause: time step {self.dt:.3g} s "
-                   "too large, a wall moving too fast, or a ball placed through a wall")
+                   f"body radius (limit {self.max_overlap}); likely cause: time step "
+                   f"{self.dt:.3g} s too large, a wall moving too fast, or a ball placed "
+                   "through a wall")
             cause = "overlap"
         else:
             msg = (f"DEM unstable at step {step}: a position became NaN/inf; likely cause: "
