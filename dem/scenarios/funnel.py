@@ -73,6 +73,26 @@ class ContactSpec:
     tangential_damping: float = 0.0
     local_damping: float = 0.0
 
+    def material_kwargs(self) -> dict:
+        """Keyword arguments of ``Simulation.add_material`` for this contact law."""
+        g_mod = self.youngs_modulus / (2.0 * (1.0 + self.poisson))
+        if self.law == "hertz":
+            return dict(shear_modulus=g_mod, poisson=self.poisson)
+        return dict(kn=self.youngs_modulus, ks=g_mod)
+
+    def simulation(self, radius, *, inertia, threads, seed, skin=None):
+        """A gravity-loaded ``dem.Simulation`` for grains of these radii (m)."""
+        import dem
+
+        if skin is None:
+            # the engine's default (0.2 x smallest radius) rebuilds the neighbour list almost
+            # every step while grains fall; 0.4 x median radius rebuilds ~10x less often
+            skin = 0.4 * float(np.median(radius))
+        return dem.Simulation(contact=self.law, gravity=(0.0, -9.81), dt=self.dt,
+                              local_damping=self.local_damping, inertia=inertia,
+                              threads=threads, seed=seed,
+                              tangential_damping=self.tangential_damping, skin=skin)
+
 
 @dataclass(frozen=True)
 class GrainSet:
@@ -206,7 +226,6 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
     -------
     PourResult
     """
-    import dem
 
     t_wall = time.perf_counter()
     rng = np.random.default_rng(seed)
@@ -215,18 +234,8 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
     n = radius.size
     log = []
 
-    if skin is None:
-        # the engine's default (0.2 x smallest radius) rebuilds the neighbour list almost
-        # every step while grains fall; 0.4 x median radius rebuilds ~10x less often
-        skin = 0.4 * float(np.median(radius))
-    sim = dem.Simulation(contact=contact.law, gravity=(0.0, -9.81), dt=contact.dt,
-                         local_damping=contact.local_damping,
-                         inertia=inertia, threads=threads, seed=seed,
-                         tangential_damping=contact.tangential_damping, skin=skin)
-    g_mod = contact.youngs_modulus / (2.0 * (1.0 + contact.poisson))
-    mat_kw = (dict(shear_modulus=g_mod, poisson=contact.poisson) if contact.law == "hertz"
-              else dict(kn=contact.youngs_modulus, ks=contact.youngs_modulus
-                        / (2.0 * (1.0 + contact.poisson))))
+    sim = contact.simulation(radius, inertia=inertia, threads=threads, seed=seed, skin=skin)
+    mat_kw = contact.material_kwargs()
     sand = sim.add_material("sand", density=grains.density, **mat_kw)
     plate = sim.add_material("plate", density=grains.density, **mat_kw)
     funnel = sim.add_material("funnel", density=grains.density, **mat_kw)

@@ -49,7 +49,6 @@ def peers_pour(radius, *, density: float = 2650.0, friction: float = 0.6,
     I = 2/5 m r^2 (the engine's "disk" mode would give unit-thickness disk masses instead,
     1,700 times heavier at these sizes, so it is not the same pour).
     """
-    import dem
 
     contact = ContactSpec(tangential_damping=1.0) if contact is None else contact
     t_wall = time.perf_counter()
@@ -57,17 +56,8 @@ def peers_pour(radius, *, density: float = 2650.0, friction: float = 0.6,
     radius = np.asarray(radius, dtype=float)
     n = radius.size
     g = geometry
-    if skin is None:
-        # the engine's default (0.2 x smallest radius) rebuilds the neighbour list almost
-        # every step while grains fall; 0.4 x median radius rebuilds ~10x less often
-        skin = 0.4 * float(np.median(radius))
-    sim = dem.Simulation(contact=contact.law, gravity=(0.0, -9.81), dt=contact.dt,
-                         local_damping=contact.local_damping,
-                         inertia=inertia, threads=threads, seed=seed,
-                         tangential_damping=contact.tangential_damping, skin=skin)
-    g_mod = contact.youngs_modulus / (2.0 * (1.0 + contact.poisson))
-    mat_kw = (dict(shear_modulus=g_mod, poisson=contact.poisson) if contact.law == "hertz"
-              else dict(kn=contact.youngs_modulus, ks=g_mod))
+    sim = contact.simulation(radius, inertia=inertia, threads=threads, seed=seed, skin=skin)
+    mat_kw = contact.material_kwargs()
     sand = sim.add_material("disk", density=density, **mat_kw)
     floor = sim.add_material("floor", density=density, **mat_kw)
     sim.set_pair(sand, sand, friction=friction, restitution=contact.restitution)
