@@ -42,6 +42,7 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
     half_skin = 0.5 * skin
     chunk_max = np.zeros(C)
     chunk_bad = np.zeros((C, 4))
+    chunk_peak = np.zeros(C)
     rebuilds = 0
     need = force_rebuild
     done = 0
@@ -91,6 +92,8 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
                 li = ri - 0.5 * ov
                 lj = rj - 0.5 * ov
                 rmin = min(rchk[i], rchk[j])
+                if ov > chunk_peak[c] * rmin:
+                    chunk_peak[c] = ov / rmin
                 if ov > max_ov * rmin and chunk_bad[c, 0] == 0.0:
                     chunk_bad[c, 0] = 1.0
                     chunk_bad[c, 1] = i
@@ -169,6 +172,8 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
                 ny = dyy / d
                 li = ri - 0.5 * ov
                 lj = 0.0
+                if ov > chunk_peak[c] * rchk[i]:
+                    chunk_peak[c] = ov / rchk[i]
                 if ov > max_ov * rchk[i] and chunk_bad[c, 0] == 0.0:
                     chunk_bad[c, 0] = 2.0
                     chunk_bad[c, 1] = i
@@ -214,6 +219,7 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
                 status[2] = chunk_bad[c, 1]
                 status[3] = chunk_bad[c, 2]
                 status[4] = chunk_bad[c, 3]
+                status[6] = max(status[6], chunk_peak.max())
                 return pi, pj, ph, qi, qw, qh, done, rebuilds
         # ---- per-ball effects (composed at build time)
 {body_effects}
@@ -237,12 +243,14 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
         if dmaxc == np.inf:
             status[0] = 3.0
             status[1] = step
+            status[6] = max(status[6], chunk_peak.max())
             return pi, pj, ph, qi, qw, qh, done, rebuilds
         dm = math.sqrt(dmaxc)
         if dm > half_skin or dm + wmax > skin:
             need = True
     if need:
         status[5] = 1.0
+    status[6] = max(status[6], chunk_peak.max())
     return pi, pj, ph, qi, qw, qh, done, rebuilds
 '''
 

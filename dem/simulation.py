@@ -140,7 +140,7 @@ class Simulation:
         self._kernel = None
         self._dirty = True
         self._wf = np.zeros((1, 0, 2))
-        self._stats = {"rebuilds": 0}
+        self._stats = {"rebuilds": 0, "peak_overlap": 0.0}
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -516,23 +516,36 @@ class Simulation:
         """Critical time step, s.
 
         Linear law: ``min sqrt(m / kn_max)`` over bodies (PFC's estimate), kn_max the stiffest
-        pair the body's material takes part in. Hertz law: the Rayleigh time of the smallest
-        ball, ``pi r sqrt(rho / G) / (0.1631 nu + 0.8766)``.
+        pair the body's material takes part in. Hertz law: the smallest Rayleigh time
+        ``pi r sqrt(rho_eff / G) / (0.1631 nu + 0.8766)`` over balls, where a free ball has
+        ``rho_eff = rho``. A clump member is not a free sphere of its own size: a force on its
+        surface moves the whole clump, whose effective mass there is
+        ``m_eff = 1 / (1/M + d^2/I)`` (M, I the clump's mass and inertia, d the distance from
+        the clump's centroid to the member's far edge), so ``rho_eff = rho m_eff / m_own``
+        (``m_own`` the member's mass as a free ball). The time step scales as ``sqrt(m/k)``,
+        hence as ``sqrt(rho_eff)``; without this a small member of a large clump would set a
+        step several times too short (Rayleigh-time rule: Li et al. 2005, Powder Technol.).
         """
         if self.n_balls == 0:
             raise DEMInputError("critical_time_step: no balls")
         b = self._b
         mats = self._materials
         if self.contact == "hertz":
-            out = np.inf
-            for m in np.unique(b["mat"]):
-                sel = b["mat"] == m
-                A = mats[m]
-                rmin = b["r"][sel].min()
-                tr = math.pi * rmin * math.sqrt(A["density"] / A["G"]) / (
-                    0.1631 * A["nu"] + 0.8766)
-                out = min(out, tr)
-            return out
+            r = b["r"]
+            rho = np.array([mats[m]["density"] for m in b["mat"]])
+            g_mod = np.array([mats[m]["G"] for m in b["mat"]])
+            nu = np.array([mats[m]["nu"] for m in b["mat"]])
+            m_own = self._mass(r, rho)[0]
+            m_eff = m_own.copy()
+            mem = b["clump"] >= 0
+            if mem.any():
+                c = self._c
+                k = b["clump"][mem]
+                d = np.hypot(b["x"][mem] - c["cx"][k], b["y"][mem] - c["cy"][k]) + r[mem]
+                m_eff[mem] = 1.0 / (1.0 / c["c_mass"][k] + d * d / c["c_I"][k])
+            rho_eff = rho * m_eff / m_own
+            tr = math.pi * r * np.sqrt(rho_eff / g_mod) / (0.1631 * nu + 0.8766)
+            return float(tr.min())
         P = self._pair_table()
         kmax = P[:, :, 0].max(axis=1)
         k_ball = kmax[b["mat"]]
@@ -674,7 +687,7 @@ class Simulation:
     def _call(self, nsteps):
         b, c, w = self._b, self._c, self._w
         L = self._lists
-        status = np.zeros(6)
+        status = np.zeros(7)
         out = self._kernel(
             int(nsteps), self.dt, self.gravity[0], self.gravity[1], self.local_damping,
             self.max_overlap, self._skin,
@@ -694,6 +707,7 @@ class Simulation:
         self.step += done
         self.time += done * self.dt
         self._force_rebuild = bool(status[5] != 0.0)
+        self._stats["peak_overlap"] = max(self._stats["peak_overlap"], float(status[6]))
         if status[0] != 0.0:
             self._raise(status)
         return done
@@ -855,6 +869,24 @@ class Simulation:
         """Number of neighbour-list rebuilds so far (a performance diagnostic)."""
         return self._stats["rebuilds"]
 
+    def peak_overlap(self, reset=False):
+        """Largest overlap seen so far, as a fraction of the smaller body radius.
+
+        Measured the way the ``max_overlap`` check measures it (a clump member counts its
+        clump's largest member; against a wall, the ball's body radius), over every contact of
+        every step run so far. Overlaps of a few percent are usual; tenths mean the contacts
+        are soft for the sample's size ratio or impact speed.
+
+        Parameters
+        ----------
+        reset : bool
+            Start a new maximum after reading this one.
+        """
+        peak = self._stats["peak_overlap"]
+        if reset:
+            self._stats["peak_overlap"] = 0.0
+        return peak
+
     # ------------------------------------------------------------- snapshots
     def snapshot(self):
         """The current state as a :class:`dem.Snapshot` (copies)."""
@@ -898,6 +930,7 @@ class Simulation:
             "effects": [e.to_dict() for e in self._effects],
             "force_rebuild": self._force_rebuild, "nh": self._nh,
             "rebuilds": self._stats["rebuilds"],
+            "peak_overlap": self._stats["peak_overlap"],
         }
 
     def save_checkpoint(self, path):
@@ -939,6 +972,7 @@ class Simulation:
         sim.dt = cfg["dt"]
         sim._force_rebuild = cfg["force_rebuild"]
         sim._stats["rebuilds"] = cfg["rebuilds"]
+        sim._stats["peak_overlap"] = float(cfg.get("peak_overlap", 0.0))
         sim._build()
         sim.dt = cfg["dt"]
         return sim

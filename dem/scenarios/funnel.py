@@ -7,11 +7,13 @@ and 7.4):
    35 mm tip, tip 200 mm above the plate), extended upward by vertical hopper walls so that a
    sample larger than the funnel fits; a horizontal gate closes the tip (the finger of
    Section 5.2).
-2. Fill: the grains are placed on a jittered lattice inside the funnel and hopper, with random
+2. Fill: the grains are packed in rows on the gate (each with its own width, random order and
    orientations, and fall onto the gate until the fill is quiet.
 3. Pour: the gate is removed. If the stream stops while grains remain in the funnel (an arch
    over the tip, frequent in 2D where the tip is only a few grains wide), the funnel is tapped:
-   its walls are shaken sideways by about one grain radius and come back. Taps are counted.
+   its walls are shaken sideways by about one grain radius and come back. Taps are counted;
+   after ``max_taps`` of them the funnel is lifted away (its walls removed) so that the last
+   grains reach the pile.
 4. Settle: once the funnel is empty the run stops when the kinetic energy falls below
    ``settle_ke_fraction`` times the potential energy released since the gate opened, or at
    ``max_time``.
@@ -80,7 +82,7 @@ class ContactSpec:
             return dict(shear_modulus=g_mod, poisson=self.poisson)
         return dict(kn=self.youngs_modulus, ks=g_mod)
 
-    def simulation(self, radius, *, inertia, threads, seed, skin=None):
+    def simulation(self, radius, *, inertia, threads, seed, skin=None, max_overlap=0.5):
         """A gravity-loaded ``dem.Simulation`` for grains of these radii (m)."""
         import dem
 
@@ -91,7 +93,8 @@ class ContactSpec:
         return dem.Simulation(contact=self.law, gravity=(0.0, -9.81), dt=self.dt,
                               local_damping=self.local_damping, inertia=inertia,
                               threads=threads, seed=seed,
-                              tangential_damping=self.tangential_damping, skin=skin)
+                              tangential_damping=self.tangential_damping, skin=skin,
+                              max_overlap=max_overlap)
 
 
 @dataclass(frozen=True)
@@ -123,9 +126,11 @@ class PourResult:
 
     ``x, y, r, clump`` list every disk (clump members included) at the end; ``on_plate`` marks
     the disks resting above the plate (not on the catch tray). ``settled`` is False when the run
-    hit ``max_time`` first; ``jammed`` when grains were left in the funnel. ``phase_wall_s``
-    splits the wall time: set-up and fill, pour (gate open to funnel empty), settle, and after
-    the gate the engine's stepping against this scenario's checks (snapshots, counting).
+    hit ``max_time`` first; ``jammed`` when grains were left in the funnel. ``peak_overlap`` is the
+    largest contact overlap of the run as a fraction of the smaller body radius;
+    ``funnel_lifted`` says the funnel was taken away after ``max_taps`` taps left grains in it.
+    ``phase_wall_s`` splits the wall time: set-up and fill, pour (gate open to funnel empty),
+    settle, and after the gate the engine's stepping against this scenario's checks.
     """
 
     x: np.ndarray
@@ -153,6 +158,8 @@ class PourResult:
     snapshot: object = field(default=None, repr=False)
     log: tuple = ()
     phase_wall_s: dict = field(default_factory=dict)
+    peak_overlap: float = math.nan
+    funnel_lifted: bool = False
 
 
 def template_bounding_radius(disks) -> float:
@@ -161,27 +168,53 @@ def template_bounding_radius(disks) -> float:
     return float(np.max(np.hypot(d[:, 0], d[:, 1]) + d[:, 2]))
 
 
-def _lattice(geom: FunnelGeometry, n: int, spacing: float, rng, y_start: float):
-    """``n`` lattice points inside funnel + hopper, bottom rows first, jittered."""
-    pts = []
-    row = 0
-    y = y_start + 0.5 * spacing
-    while len(pts) < n:
-        half = geom.half_width_at(y - 0.5 * spacing) - 0.5 * spacing
-        if half >= 0:
-            k = int(math.floor(2 * half / spacing)) + 1
-            xs = (np.arange(k) - 0.5 * (k - 1)) * spacing
-            if row % 2 and k > 1:
-                xs = xs + 0.25 * spacing * (1 if row % 4 == 1 else -1)
-                xs = xs[np.abs(xs) <= half]
-            for xv in xs:
-                pts.append((xv, y))
-        y += spacing
-        row += 1
-        if row > 100000:  # pragma: no cover - guards a degenerate geometry
-            raise ValueError("funnel lattice does not fit the grains")
-    p = np.array(pts[:n])
-    return p
+def _shelf_fill(geom: FunnelGeometry, bound: np.ndarray, rng, y_start: float,
+                gap: float):
+    """Centres for grains of bounding radii ``bound`` (m), packed in rows on the gate.
+
+    Grains are taken in a random order and set side by side, each with its own width, in
+    rows from the gate upward (a shelf packing); a row is as tall as its largest grain. A
+    lattice with the largest grain's pitch would spread a well-graded sample (sizes 10:1)
+    over a column ten times taller, and its grains would reach the tip at free-fall speed
+    instead of resting on the gate as the lab's sand rests on the finger. Each row is
+    centred and its slack shared out at random between the gaps.
+
+    Returns
+    -------
+    ndarray (n, 2)
+        Centres, m, in the order of ``bound``.
+    """
+    b = np.asarray(bound, dtype=float)
+    n = b.size
+    order = rng.permutation(n)
+    pts = np.empty((n, 2))
+    y0 = y_start
+    k = 0
+    while k < n:
+        # the funnel narrows downward, so a row's width is read at its bottom
+        half = geom.half_width_at(y0) - gap
+        row = []
+        width = gap
+        while k < n:
+            w = 2.0 * b[order[k]] + gap
+            if row and width + w > 2.0 * half:
+                break
+            row.append(order[k])
+            width += w
+            k += 1
+        if 2.0 * b[row[0]] + 2.0 * gap > 2.0 * (geom.half_width_at(y0)):
+            raise ValueError("a grain is wider than the funnel tip")
+        height = 2.0 * float(b[row].max())
+        slack = max(2.0 * half - width, 0.0)
+        cuts = np.sort(rng.uniform(0.0, slack, len(row)))
+        extra = np.diff(np.concatenate([[0.0], cuts]))
+        x = -half + gap
+        for i, e in zip(row, extra, strict=True):
+            x += e
+            pts[i] = (x + b[i], y0 + gap + b[i])
+            x += 2.0 * b[i] + gap
+        y0 += height + gap
+    return pts
 
 
 def _energy_released(sim, pe0):
@@ -193,10 +226,10 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
                 geometry: FunnelGeometry = FunnelGeometry(), effects: dict | None = None,
                 settle_ke_fraction: float = 1e-4, max_time: float = 10.0,
                 fill_time_max: float = 0.5, check_interval: float = 0.01,
-                jam_window: float = 0.06, max_taps: int = 60, tap_speed: float = 0.05,
+                jam_window: float = 0.06, max_taps: int = 8, tap_speed: float | None = None,
                 tap_duration: float = 0.005, dt_fraction: float = 0.3,
                 inertia: str = "sphere", skin: float | None = None,
-                seed: int = 0,
+                max_overlap: float = 0.9, seed: int = 0,
                 threads: int = 1, keep_snapshot: bool = True) -> PourResult:
     """Pour ``grains`` through the funnel onto the plate and let the pile settle.
 
@@ -217,8 +250,18 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
         (checked only once the funnel is empty).
     max_time : float
         Cap on simulated time after the gate opens, s.
+    tap_speed, tap_duration : float
+        A tap moves the funnel walls sideways at ``tap_speed`` (m/s; default: the median grain
+        bounding radius per ``tap_duration``) for ``tap_duration`` s, back twice as far and
+        forward again; taps start when no grain has left for ``jam_window`` s.
     dt_fraction : float
         A given ``contact.dt`` is capped at this fraction of the engine's critical step.
+    max_overlap : float
+        The engine's overlap limit (fraction of the smaller body radius) beyond which the run
+        stops as unstable. 0.9 rather than the engine's 0.5: in a well-graded stream a small
+        grain caught between two large ones is squeezed by tenths of its radius at moderate
+        stiffness, a bounded and local effect (``PourResult.peak_overlap`` reports it)
+        rather than a numerical blow-up.
     seed : int
         Seeds the lattice jitter and the orientations (same seed, same pour).
 
@@ -234,7 +277,8 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
     n = radius.size
     log = []
 
-    sim = contact.simulation(radius, inertia=inertia, threads=threads, seed=seed, skin=skin)
+    sim = contact.simulation(radius, inertia=inertia, threads=threads, seed=seed, skin=skin,
+                             max_overlap=max_overlap)
     mat_kw = contact.material_kwargs()
     sand = sim.add_material("sand", density=grains.density, **mat_kw)
     plate = sim.add_material("plate", density=grains.density, **mat_kw)
@@ -258,8 +302,12 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
         brad = np.array([template_bounding_radius(t) for t in grains.templates])
         bound = np.where(tmpl >= 0, brad[np.clip(tmpl, 0, None)] * scale, radius)
     spacing = 2.0 * float(bound.max()) * 1.02
-    pts = _lattice(g, n, spacing, rng, g.drop_height)
-    top_fill = float(pts[:, 1].max()) + spacing
+    gap = 0.05 * float(np.median(bound))
+    # a tap shakes the funnel by about one median grain radius, whatever the grain size
+    tap_v = tap_speed if tap_speed is not None else float(np.median(bound)) / tap_duration
+    pts = _shelf_fill(g, bound, rng, g.drop_height, gap)
+    px, py = pts[:, 0], pts[:, 1]
+    top_fill = float((py + bound).max()) + spacing
     y_top = g.drop_height + g.height
     hopper_top = max(y_top, top_fill) + spacing
     walls = []
@@ -273,10 +321,6 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
     gate = sim.add_wall((-0.5 * g.tip_diameter - spacing, g.drop_height),
                         (0.5 * g.tip_diameter + spacing, g.drop_height), material=funnel)
 
-    # -- grains on the lattice: jitter keeps them inside their cells
-    room = 0.5 * (spacing - 2.0 * bound)
-    px = pts[:, 0] + rng.uniform(-1.0, 1.0, n) * room * 0.5
-    py = pts[:, 1] + rng.uniform(-1.0, 1.0, n) * room * 0.5
     ball = tmpl < 0
     if ball.any():
         sim.add_balls(px[ball], py[ball], radius[ball], material=sand)
@@ -323,6 +367,7 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
     last_count, last_change = n, t_open
     y_gate = g.drop_height
     mask_in = None
+    lifted = False
     while sim.time - t_open < max_time:
         t_a = time.perf_counter()
         sim.run(steps=steps_for(check_interval))
@@ -345,11 +390,18 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
             if released > 0 and sim.kinetic_energy() < settle_ke_fraction * released:
                 settled = True
                 break
-        elif now - last_change > jam_window:
+        elif now - last_change > jam_window and not lifted:
             if taps >= max_taps:
-                log.append(f"jammed: {grains_in} grain(s) left after {taps} taps")
-                break
-            _tap(sim, walls, tap_speed, tap_duration, steps_for)
+                # an arch of a few large grains across the tip can outlast any tap (in 2D
+                # the tip is only a few grains wide): lift the funnel away, as the lab
+                # would clear it, so the pile receives the whole sample
+                for wl in walls:
+                    sim.remove_wall(wl)
+                lifted = True
+                log.append(f"funnel lifted away: {grains_in} grain(s) still in it after "
+                           f"{taps} taps")
+                continue
+            _tap(sim, walls, tap_v, tap_duration, steps_for)
             taps += 1
             last_change = sim.time
     settle_s = sim.time - t_open
@@ -371,7 +423,7 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
     return PourResult(
         x=np.array(snap.x), y=np.array(snap.y), r=np.array(snap.r),
         clump=np.array(snap.clump), on_plate=on_plate, n_grains=n, n_disks=int(snap.x.size),
-        phase_wall_s=phases,
+        phase_wall_s=phases, peak_overlap=float(sim.peak_overlap()), funnel_lifted=lifted,
         steps=int(sim.step), dt=float(dt), simulated_s=float(sim.time), fill_s=float(fill_s),
         pour_s=float(pour_s), settle_s=float(settle_s), taps=taps, lost=lost,
         left_in_funnel=left, settled=settled, jammed=left > 0, ke_final=float(ke),

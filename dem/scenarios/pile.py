@@ -137,4 +137,5 @@ def peers_pour(radius, *, density: float = 2650.0, friction: float = 0.6,
         pour_s=float(pour_s), settle_s=float(sim.time), taps=0, lost=lost, left_in_funnel=0,
         settled=settled, jammed=False, ke_final=float(ke), pe_released=float(released),
         wall_s=wall, steps_per_s=sim.step / max(wall, 1e-9),
-        snapshot=snap if keep_snapshot else None, log=tuple(log))
+        snapshot=snap if keep_snapshot else None, log=tuple(log),
+        peak_overlap=float(sim.peak_overlap()))

@@ -34,8 +34,8 @@ Public API
 
 Presets
 -------
-``quick`` (default): 200 grains, Hertz E = 2e6 Pa, restitution 0.3, dt = 6e-6 s, 20 mm drop,
-local damping 0.2,
+``quick`` (default): 200 grains, Hertz E = 5e6 Pa, restitution 0.3, dt = 6e-6 s, 20 mm drop
+(raised to 1.5 pile heights for coarse samples), local damping 0.2,
 settle at KE < 1e-3 of the potential energy released (max 4 s simulated): for tests, demos
 and diagnosis (see :mod:`labkit.simulate.config` for the reasons and the measured cost).
 ``paper``: 2,000 grains uniform / 1,251 well graded (Section 7.4), 200 mm drop,

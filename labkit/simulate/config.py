@@ -8,18 +8,21 @@ and the diagnosis workflow address parameters only through these names.
 Presets
 -------
 ``quick``
-    200 grains, Hertz contacts with Young's modulus 2e6 Pa (a fifth of the paper's),
-    restitution 0.3, time step 6e-6 s (0.3 of the engine's critical step, 2e-5 s, for the
-    smallest clump member; 1e-5 s went unstable), a 20 mm drop (impact at about 0.7 m/s
-    instead of 2 m/s, so peak overlaps stay below 0.3 of a radius at this stiffness), a
-    0.03 s fill, settling at KE < 1e-3 of the potential energy released, and PFC local
-    damping 0.2 (PFC2D's default is 0.7): without it the first grains of so small a pour
-    spread into a carpet a few grains thick (3 deg at friction 0.3 and 0.9, 200 or 400
-    grains); with it 26 deg at friction 0.3 and 33 deg at 0.9 (Sile, seed 0). For demos,
-    tests and the many runs of a diagnosis: angles follow the trends, not the paper values
-    (a 200-grain pile is only about 8 mm high). Cost: about 40,000 steps of 800 disks, 4-5 s
-    of wall time a run on the shared 2-core machine (the 2 s target is not reached; the
-    engine does about 3-7e6 disk-steps per second here).
+    200 grains, Hertz contacts with Young's modulus 5e6 Pa (half the paper's), restitution
+    0.3, time step 6e-6 s capped at 0.3 of the engine's critical step, a 20 mm drop raised to
+    1.5 times the expected pile height for coarse samples (:func:`pile_height_mm`; a pile
+    that grows up to the tip stops the flow), a 0.03 s fill, settling at KE < 1e-3 of the
+    potential energy released, and PFC local damping 0.2 (PFC2D's default is 0.7): without it
+    the first grains of so small a pour spread into a carpet a few grains thick. For demos,
+    tests and the many runs of a diagnosis: angles follow the trends, not the paper values (a
+    200-grain uniform pile is only about 9 mm high). Stiffness: at 2e6 Pa a small grain of a
+    well-graded sample (sizes 10:1) caught between two large ones in the falling stream was
+    squeezed by 0.6-0.9 of its radius (one run in 21 stopped); at 5e6 Pa the peak is 0.2 for
+    uniform and 0.5-0.6 for well-graded samples (``ReposeRun.peak_overlap``). Measured cost on
+    the 2-core machine with one other job running: 1.6-2.1 s a uniform run (48,000 steps),
+    3.5-3.9 s with the thesis's radius convention, 4.3-5.0 s a well-graded one.
+    Seed-to-seed spread: 0.2-5 deg uniform, 5-7 deg well graded (3 seeds; a 200-grain
+    well-graded pile is only a few of its largest grains high, so its angle is a rough one).
 ``paper``
     The thesis's counts (2,000 grains uniform, 1,251 well graded, Section 7.4) and the contact
     stiffness of the LAMMPS reference pour (Hertz, E = 1e7 Pa, nu = 0.3, restitution 0.5,
@@ -44,7 +47,7 @@ from labkit.simulate.sample import (
     thesis_gradation,
 )
 
-__all__ = ["ContactParams", "ReposeConfig", "PRESETS", "config_hash"]
+__all__ = ["ContactParams", "ReposeConfig", "PRESETS", "config_hash", "pile_height_mm"]
 
 
 def _positive(name, value):
@@ -108,21 +111,49 @@ class ContactParams:
 PRESETS = {
     "quick": {
         "count_uniform": 200, "count_well": 200,
-        "contact": ContactParams(model="hertz", youngs_modulus_pa=2.0e6, poisson=0.3,
+        "contact": ContactParams(model="hertz", youngs_modulus_pa=5.0e6, poisson=0.3,
                                  restitution=0.3, time_step_s=6.0e-6, local_damping=0.2),
         "settle_ke_fraction": 1.0e-3, "max_simulated_s": 4.0, "drop_height_mm": 20.0,
-        "fill_time_s": 0.03,
+        "drop_over_pile": 1.5, "fill_time_s": 0.03,
     },
     "paper": {
         "count_uniform": 2000, "count_well": 1251,
         "contact": ContactParams(),
         "settle_ke_fraction": 1.0e-5, "max_simulated_s": 12.0, "drop_height_mm": 200.0,
-        "fill_time_s": 0.3,
+        "drop_over_pile": 1.5, "fill_time_s": 0.3,
     },
 }
 
 #: Mass of the lab sample the paper counts stand for (Section 5.2), g.
 LAB_SAMPLE_MASS_G = 750.0
+
+
+def pile_height_mm(gradation, count: int, size_convention: str = "diameter",
+                   angle_deg: float = 45.0, solid_fraction: float = 0.8) -> float:
+    """Height (mm) of a 2D triangular pile of ``count`` grains drawn from ``gradation``.
+
+    The grains' total area ``A = count * pi/4 * E[d^2]`` (E over the number distribution of
+    :func:`labkit.simulate.sample.bin_counts`) heaped at ``angle_deg`` with
+    ``solid_fraction`` of its area solid: ``H = sqrt(A tan(angle) / solid_fraction)``. The
+    presets keep the funnel tip at least ``drop_over_pile`` pile heights above the plate,
+    or a pile of coarse grains would grow up to the tip and stop the flow.
+
+    Examples
+    --------
+    200 grains of 0.42-1.19 mm: E[d^2] = (0.1764 + 0.4998 + 1.4161) / 3 = 0.6974 mm^2,
+    A = 200 * 0.7854 * 0.6974 = 109.5 mm^2, H = sqrt(109.5 / 0.8) = 11.7 mm:
+
+    >>> round(pile_height_mm(((0.42, 1.19, 1.0),), 200), 1)
+    11.7
+    """
+    bins = normalise_gradation(gradation)
+    w = [b[2] for b in bins]
+    ed2 = [(b[0] ** 2 + b[0] * b[1] + b[1] ** 2) / 3.0 for b in bins]
+    mean_d2 = sum(w) / sum(wk / ek for wk, ek in zip(w, ed2, strict=True))
+    if size_convention == "radius":
+        mean_d2 *= 4.0
+    area = count * math.pi / 4.0 * mean_d2
+    return math.sqrt(area * math.tan(math.radians(angle_deg)) / solid_fraction)
 
 
 def _freeze_effects(effects):
@@ -414,7 +445,9 @@ class ReposeConfig:
             contact=self.contact or p["contact"],
             settle_ke_fraction=self.settle_ke_fraction or p["settle_ke_fraction"],
             max_simulated_s=self.max_simulated_s or p["max_simulated_s"],
-            drop_height_mm=self.drop_height_mm or p["drop_height_mm"],
+            drop_height_mm=self.drop_height_mm or max(
+                p["drop_height_mm"],
+                p["drop_over_pile"] * pile_height_mm(gradation, count, self.size_convention)),
             effects={name: dict(params) for name, params in self.effects})
 
     def hash(self) -> str:

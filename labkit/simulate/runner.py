@@ -34,6 +34,10 @@ __all__ = ["ReposeRun", "run_repose", "run_many", "thesis_clump", "summarise_see
 #: Height band of the flank fits, fractions of the pile height ("near the mid-height of the
 #: slope", thesis Section 5.3; the peers' analyze_pile.py uses 25-75 % too).
 BAND = (0.25, 0.75)
+#: Peak contact overlap (fraction of the smaller grain radius) above which a run is flagged:
+#: a third of a radius is far beyond the few percent of a well-resolved contact (quick-preset
+#: uniform pours peak near 0.2, well-graded ones near 0.6).
+PEAK_OVERLAP_WARN = 0.35
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,6 +84,7 @@ class ReposeRun:
     warnings: tuple = ()
     log: tuple = ()
     phase_wall_s: dict = field(default_factory=dict)
+    peak_overlap: float = math.nan
     cached: bool = False
     x_m: np.ndarray | None = field(default=None, repr=False)
     y_m: np.ndarray | None = field(default=None, repr=False)
@@ -107,7 +112,7 @@ class ReposeRun:
         for k in ("warnings", "log"):
             res[k] = tuple(res.get(k) or ())
         for k in ("mean_deg", "left_deg", "right_deg", "mean_se_deg", "height_mm",
-                  "base_width_mm", "pour_s"):
+                  "base_width_mm", "pour_s", "peak_overlap"):
             if res.get(k) is None:
                 res[k] = math.nan
         arrays = rec.get("arrays") or {}
@@ -269,6 +274,12 @@ def run_repose(config: ReposeConfig, seed: int = 0, *, keep_arrays: bool = True,
                         f" = {pour.ke_final / max(pour.pe_released, 1e-300):.1e} of PE released)")
     if pour.jammed:
         warnings.append(f"{pour.left_in_funnel} grain(s) left in the funnel (jammed)")
+    if getattr(pour, "funnel_lifted", False):
+        warnings.append(f"funnel lifted away after {pour.taps} taps could not clear an arch")
+    if pour.peak_overlap > PEAK_OVERLAP_WARN:
+        warnings.append(f"contacts soft for this sample: a grain was squeezed by "
+                        f"{pour.peak_overlap:.2f} of its radius (above {PEAK_OVERLAP_WARN}); "
+                        "raise contact.youngs_modulus_pa")
     sel = pour.on_plate
     angles = dict(mean_deg=math.nan, left_deg=math.nan, right_deg=math.nan,
                   mean_se_deg=math.nan, height_mm=math.nan, base_width_mm=math.nan)
@@ -308,6 +319,7 @@ def run_repose(config: ReposeConfig, seed: int = 0, *, keep_arrays: bool = True,
         steps_per_s=pour.steps_per_s, ke_final_j=pour.ke_final,
         pe_released_j=pour.pe_released, code_version=version, warnings=tuple(warnings),
         log=tuple(pour.log), phase_wall_s=dict(pour.phase_wall_s),
+        peak_overlap=float(getattr(pour, "peak_overlap", math.nan)),
         x_m=pour.x if keep else None, y_m=pour.y if keep else None,
         r_m=pour.r if keep else None, clump=pour.clump if keep else None,
         on_plate=pour.on_plate if keep else None)

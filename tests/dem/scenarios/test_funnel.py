@@ -14,7 +14,7 @@ from dem.scenarios import (
     peers_pour,
     template_bounding_radius,
 )
-from dem.scenarios.funnel import _lattice
+from dem.scenarios.funnel import _shelf_fill
 
 # soft enough for a large step, stiff enough for a 40 mm drop (impact ~0.9 m/s)
 SOFT = ContactSpec(youngs_modulus=2e6, restitution=0.3, dt=6e-6)
@@ -29,16 +29,35 @@ def test_funnel_half_width_follows_test_setup():
     assert g.half_width_at(0.400) == pytest.approx(50e-3)
 
 
-def test_lattice_points_lie_inside_the_funnel():
+def test_shelf_fill_packs_each_grain_inside_the_funnel_without_overlap():
     g = FunnelGeometry()
-    spacing = 2.0e-3
-    p = _lattice(g, 500, spacing, np.random.default_rng(0), g.drop_height)
-    assert len(p) == 500
-    for x, y in p:
-        assert abs(x) + 0.5 * spacing <= g.half_width_at(y - 0.5 * spacing) + 1e-12
-    # distinct cells: no two points closer than the spacing
+    rng = np.random.default_rng(0)
+    # a 10:1 well-graded sample: bounding radii 0.1-1 mm
+    b = rng.uniform(0.1e-3, 1.0e-3, 400)
+    gap = 0.05 * np.median(b)
+    p = _shelf_fill(g, b, rng, g.drop_height, gap)
+    assert p.shape == (400, 2)
+    # inside the funnel: each circle clears the wall at its own bottom height
+    for (x, y), rb in zip(p, b, strict=True):
+        assert y - rb >= g.drop_height + gap * 0.999
+        assert abs(x) + rb <= g.half_width_at(y - rb) + 1e-12
+    # no two bounding circles overlap
     d = np.hypot(*(p[:, None, :] - p[None, :, :]).transpose(2, 0, 1))
-    assert d[np.triu_indices(len(p), 1)].min() >= spacing * 0.999
+    iu = np.triu_indices(len(p), 1)
+    assert np.all(d[iu] >= (b[:, None] + b[None, :])[iu] * 0.999)
+    # denser than a lattice at the largest grain's pitch: that lattice would hold a 9 mm wide
+    # tip row of floor(9 / 2) = 4 grains per 2 mm; the shelf puts the whole sample lower
+    # than the lattice's 400 cells would reach (top at least 25 % lower)
+    pitch = 2.0 * b.max()
+    cells_in_tip = int(g.tip_diameter // pitch) * int(g.tip_length // pitch)
+    assert cells_in_tip < 400
+    assert p[:, 1].max() - g.drop_height < 0.75 * (g.tip_length + 0.5 * g.height)
+
+
+def test_shelf_fill_rejects_a_grain_wider_than_the_tip():
+    g = FunnelGeometry()
+    with pytest.raises(ValueError, match="wider than the funnel tip"):
+        _shelf_fill(g, np.array([5e-3]), np.random.default_rng(0), g.drop_height, 1e-5)
 
 
 def test_template_bounding_radius():
