@@ -182,95 +182,20 @@ def write_outputs(out, done, args, wall, loads):
     rows = [row_of(mu, mur, r) for mu, mur, r in done]
     header = (f"{len(done)} of {len(args.cases)} case(s) measured; {args.particles} disks, "
               f"--settle {args.settle:g}, --max-settle-s {args.max_settle_s:g}, "
-              f"--workers {args.workers}; escaped disks deleted: "
-              f"{'off' if args.keep_escaped else len(ESCAPED)}; total wall {wall:.0f} s; "
+              f"--workers {args.workers}; disks lost off the plate or thrown out of the "
+              f"apparatus (deleted by the scenario, as LAMMPS deletes atoms leaving its box): "
+              f"{sum(r.lost for _, _, r in done)}; total wall {wall:.0f} s; "
               f"load average (1/5/15 min) "
               f"at each case start/end: {'; '.join(loads)}\n\n")
     write_text(out / "peers_pile.md", header + table_md(rows))
     write_json(out / "peers_pile.json", {"rows": rows, "wall_s": wall, "loadavg": loads,
-                                         "args": vars(args), "escaped_deleted": ESCAPED})
+                                         "args": vars(args)})
     for mu, mur, r in done:
         if r.x_m is not None:
             np.savez_compressed(out / f"pile_{case_tag(mu, mur)}.npz", x=r.x_m, y=r.y_m,
                                 r=r.r_m, on_plate=r.on_plate)
     plot(done, out / "peers_pile.png")
     return rows
-
-
-#: box outside which a disk has left the apparatus (m): beyond the catch troughs (|x| 0.30-0.45,
-#: bottom at y = -0.105) or below them; LAMMPS deletes disks leaving its box the same way.
-ESCAPE_BOX = (-0.5, -0.2, 0.5, 1.0)
-ESCAPED = []
-
-
-def drop_escaped_disks():
-    """Wrap ``dem.Simulation.run`` so that disks outside :data:`ESCAPE_BOX` are deleted first.
-
-    Why: ``dem.scenarios.peers_pour`` never deletes a disk, and a disk that gets out of the
-    apparatus falls for ever; then ``dem.neighbours.build_pairs`` stretches its cells over the
-    whole height (O(N^2) pair search, and a rebuild every step), and the kinetic energy never
-    drops below the settle criterion. Works in this process only (``--workers 1``).
-    """
-    from dem.simulation import Simulation
-
-    orig = Simulation.run
-
-    def run(self, *a, **k):
-        if self.n_balls:
-            b = self._b
-            x0, y0, x1, y1 = ESCAPE_BOX
-            out = (b["x"] < x0) | (b["x"] > x1) | (b["y"] < y0) | (b["y"] > y1)
-            if out.any():
-                for i in np.flatnonzero(out):
-                    ESCAPED.append({"t_s": float(self.time), "x_m": float(b["x"][i]),
-                                    "y_m": float(b["y"][i]), "vx": float(b["vx"][i]),
-                                    "vy": float(b["vy"][i]), "r_m": float(b["r"][i])})
-                print(f"t={self.time:.3f} s: deleting {int(out.sum())} escaped disk(s): "
-                      f"{ESCAPED[-1]}", file=sys.stderr, flush=True)
-                self.remove_outside(*ESCAPE_BOX)
-        return orig(self, *a, **k)
-
-    Simulation.run = run
-    if not getattr(Simulation, "_peers_compact_patched", False):
-        Simulation._compact = _compact_no_clumps_ok
-        Simulation._peers_compact_patched = True
-
-
-def _compact_no_clumps_ok(self, keep, keep_c):
-    """``dem.Simulation._compact`` with one fix: it raised IndexError when the simulation has
-    no clumps (``newcid`` is empty and ``np.where`` indexes it anyway), so ``remove_balls`` and
-    ``remove_outside`` fail for plain disks. Same code otherwise (dem/simulation.py)."""
-    b, c = self._b, self._c
-    newid = np.cumsum(keep) - 1
-    newcid = np.cumsum(keep_c) - 1
-    for k in b:
-        b[k] = b[k][keep].copy()
-    cl = b["clump"]
-    if newcid.size:
-        b["clump"] = np.where(cl >= 0, newcid[np.maximum(cl, 0)], -1).astype(np.int64)
-    else:
-        b["clump"] = np.full(cl.shape, -1, np.int64)
-    counts = c["c_count"][keep_c]
-    members = []
-    for k in np.flatnonzero(keep_c):
-        s = c["c_start"][k]
-        members.append(newid[c["c_members"][s:s + c["c_count"][k]]])
-    for k in c:
-        if k not in ("c_start", "c_members"):
-            c[k] = c[k][keep_c].copy()
-    c["c_count"] = counts.astype(np.int64)
-    c["c_start"] = (np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
-                    if counts.size else np.zeros(0, np.int64))
-    c["c_members"] = (np.concatenate(members).astype(np.int64) if members
-                      else np.zeros(0, np.int64))
-    pi, pj, ph, qi, qw, qh = self._lists
-    sp = keep[pi] & keep[pj] if pi.size else np.zeros(0, bool)
-    sq = keep[qi] if qi.size else np.zeros(0, bool)
-    self._lists = [newid[pi[sp]].astype(np.int64), newid[pj[sp]].astype(np.int64),
-                   ph[sp].copy(), newid[qi[sq]].astype(np.int64), qw[sq].copy(),
-                   qh[sq].copy()]
-    self._force_rebuild = True
-    self._dirty = True
 
 
 def main(argv=None):
@@ -288,14 +213,7 @@ def main(argv=None):
                     help="most simulated seconds after the last insertion (default 1.05 = "
                          "LAMMPS's 300,000-step settle cap)")
     ap.add_argument("--out", default="out/bench_peers", help="output folder")
-    ap.add_argument("--keep-escaped", action="store_true",
-                    help="do not delete disks that leave the apparatus (see drop_escaped_disks;"
-                         " default: delete them, as LAMMPS does, --workers 1 only)")
     args = ap.parse_args(argv)
-    if not args.keep_escaped:
-        if args.workers > 1:
-            ap.error("deleting escaped disks works with --workers 1 only (or --keep-escaped)")
-        drop_escaped_disks()
     base = ReposeConfig(
         sand="peers", geometry="peers", shape="balls", grading="custom",
         gradation=((0.84, 2.38, 1.0),), density_kg_m3=2650.0, preset="paper",

@@ -397,7 +397,8 @@ class Simulation:
         for k in b:
             b[k] = b[k][keep].copy()
         cl = b["clump"]
-        b["clump"] = np.where(cl >= 0, newcid[np.maximum(cl, 0)], -1).astype(np.int64)
+        if newcid.size:
+            b["clump"] = np.where(cl >= 0, newcid[np.maximum(cl, 0)], -1).astype(np.int64)
         counts = c["c_count"][keep_c]
         members = []
         for k in np.flatnonzero(keep_c):

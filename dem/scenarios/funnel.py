@@ -19,7 +19,8 @@ and 7.4):
    ``max_time``.
 
 Grains that roll off the plate fall into V-shaped catch troughs beyond its ends (so they come to
-rest and do not keep the kinetic energy up); they are reported as lost.
+rest and do not keep the kinetic energy up); they are reported as lost, and so is a grain
+thrown over a trough, which is deleted.
 """
 
 from __future__ import annotations
@@ -368,9 +369,12 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
     y_gate = g.drop_height
     mask_in = None
     lifted = False
+    escape = _escape_box(L, g.tray_depth, hopper_top + 0.5)
+    escaped = 0
     while sim.time - t_open < max_time:
         t_a = time.perf_counter()
         sim.run(steps=steps_for(check_interval))
+        escaped += sum(sim.remove_outside(*escape))
         t_b = time.perf_counter()
         snap = sim.snapshot()
         mask_in = (snap.y > y_gate - 0.5 * spacing) & (np.abs(snap.x) < 0.5 * g.top_diameter
@@ -412,7 +416,7 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
                                                      + spacing)
     left = _count_grains(snap, in_funnel)
     on_plate = (snap.y > 0.0) & (np.abs(snap.x) <= L) & ~in_funnel
-    lost = _count_grains(snap, snap.y < 0.0)
+    lost = _count_grains(snap, snap.y < 0.0) + escaped
     log.append(f"end: t={sim.time:.3f} s, steps={sim.step}, KE={ke:.3e} J, "
                f"PE released={released:.3e} J, settled={settled}, lost={lost}")
     wall = time.perf_counter() - t_wall
@@ -440,6 +444,13 @@ def _add_troughs(sim, half_width, depth, material):
         x0 = s * half_width
         sim.add_polyline([(x0, -1e-3), (x0 + s * 0.5 * w, -depth - 0.5 * w),
                           (x0 + s * w, -1e-3), (x0 + s * w, 0.5 * w)], material=material)
+
+
+def _escape_box(half_width, depth, top):
+    """(xmin, ymin, xmax, ymax), m: beyond it a grain has cleared the catch troughs and would
+    fall for ever (it would keep the kinetic energy up and stretch the neighbour grid)."""
+    reach = half_width + max(0.15, 5 * depth) + 0.05
+    return (-reach, -depth - max(0.15, 5 * depth) - 0.05, reach, top)
 
 
 def _count_grains(snap, mask) -> int:

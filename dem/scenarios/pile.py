@@ -16,7 +16,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dem.scenarios.funnel import ContactSpec, PourResult, _add_troughs, _count_grains
+from dem.scenarios.funnel import (
+    ContactSpec,
+    PourResult,
+    _add_troughs,
+    _count_grains,
+    _escape_box,
+)
 
 __all__ = ["PeersGeometry", "peers_pour"]
 
@@ -84,6 +90,8 @@ def peers_pour(radius, *, density: float = 2650.0, friction: float = 0.6,
     pe_last = None
     settled = False
     pour_s = math.nan
+    escape = _escape_box(L, g.tray_depth, g.region_top + 0.5)
+    escaped = 0
     while True:
         if placed < n and sim.time >= next_insert - 1e-12:
             if sim.n_balls:
@@ -115,6 +123,9 @@ def peers_pour(radius, *, density: float = 2650.0, friction: float = 0.6,
         if sim.step == 0 and sim.n_balls == 0:  # pragma: no cover - n == 0 guarded by caller
             break
         sim.run(steps=max(1, int(round(check_interval / (sim.dt or contact.dt)))))
+        # LAMMPS deletes atoms that leave its box; a disk thrown over a trough here would fall
+        # for ever, keep the kinetic energy above the settle criterion and stretch the grid
+        escaped += sum(sim.remove_outside(*escape))
         if placed == n:
             released = pe_released + (pe_last - sim.potential_energy())
             if released > 0 and sim.kinetic_energy() < settle_ke_fraction * released:
@@ -126,7 +137,7 @@ def peers_pour(radius, *, density: float = 2650.0, friction: float = 0.6,
     ke = sim.kinetic_energy()
     released = pe_released + (pe_last - sim.potential_energy())
     on_plate = (snap.y > 0.0) & (np.abs(snap.x) <= L)
-    lost = _count_grains(snap, snap.y < 0.0)
+    lost = _count_grains(snap, snap.y < 0.0) + escaped
     log.append(f"pour done at {pour_s:.3f} s; end t={sim.time:.3f} s, steps={sim.step}, "
                f"KE={ke:.3e} J (per disk {ke / n:.2e}), settled={settled}, lost={lost}")
     wall = time.perf_counter() - t_wall

@@ -142,6 +142,16 @@ def test_remove_balls_and_clumps_keeps_the_rest_running():
     assert np.all(np.isfinite(sim.snapshot().y))
 
 
+def test_remove_outside_works_without_clumps():
+    # plain disks only: the clump renumbering has no clumps to index (used to raise IndexError)
+    sim = _bed(n=30)
+    sim.add_balls([0.5], [0.01], [1e-3], material=0)   # one disk far to the right
+    assert sim.remove_outside(-0.1, -0.1, 0.1, 0.1) == (1, 0)
+    assert sim.n_balls == 30 and sim.n_clumps == 0
+    sim.run(steps=200)
+    assert np.all(np.isfinite(sim.snapshot().x))
+
+
 def test_progress_bar_reports_simulated_time(capsys):
     sim = dem.Simulation(contact="linear", gravity=(0.0, -9.81), dt=1e-5)
     m = sim.add_material("g", density=2650.0, kn=1e5, ks=1e5)
