@@ -196,13 +196,18 @@ def clump_mass_properties(disks, density, inertia="sphere"):
 
 @dataclass(frozen=True)
 class ClumpTemplate:
-    """One grain shape from a clump library (disks in the grain frame, unit area)."""
+    """One grain shape from a clump library (disks in the grain frame, unit area).
+
+    ``weight`` is the share of its sample's grains the template stands for (default 1: the
+    templates of a sample are drawn equally often).
+    """
 
     name: str
     disks: np.ndarray
     source: dict = field(default_factory=dict)
     fidelity: dict = field(default_factory=dict)
     sample: str = ""
+    weight: float = 1.0
 
 
 def load_clump_library(path, sample=None):
@@ -248,7 +253,15 @@ def load_clump_library(path, sample=None):
             if disks.ndim != 2 or disks.shape[1] != 3 or disks.shape[0] == 0 \
                     or np.any(disks[:, 2] <= 0) or not np.all(np.isfinite(disks)):
                 raise DEMInputError(f"{where}.disks: expected [[x, y, r>0], ...]")
+            try:
+                weight = float(t.get("weight", 1.0))
+            except (TypeError, ValueError):
+                weight = -1.0
+            if not (np.isfinite(weight) and weight >= 0):
+                raise DEMInputError(f"{where}.weight: expected a number >= 0, got "
+                                    f"{t.get('weight')!r}")
             out.append(ClumpTemplate(name=str(t.get("name", f"{sname}_{k}")), disks=disks,
                                      source=dict(t.get("source", {})),
-                                     fidelity=dict(t.get("fidelity", {})), sample=sname))
+                                     fidelity=dict(t.get("fidelity", {})), sample=sname,
+                                     weight=weight))
     return out

@@ -155,9 +155,14 @@ def _unit_area(disks) -> np.ndarray:
 
 
 def _templates(cfg: ReposeConfig):
-    """(names, unit-area templates) the grains of ``cfg`` are drawn from."""
+    """(names, unit-area templates, weights) the grains of ``cfg`` are drawn from.
+
+    A library template's ``weight`` is the share of the sample's grains it stands for
+    (``labkit clumps``); the weights are renormalised over the templates kept. Built-in
+    clumps have weight 1.
+    """
     if cfg.shape == "balls" or cfg.balls_per_clump == 1:
-        return (), ()
+        return (), (), ()
     if cfg.clump_library:
         import dem
 
@@ -182,12 +187,17 @@ def _templates(cfg: ReposeConfig):
         if not lib:
             raise InputError("the clump library has no templates", file=cfg.clump_library,
                              field="clump_library")
-        return tuple(t.name for t in lib), tuple(_unit_area(t.disks) for t in lib)
+        w = np.array([t.weight for t in lib])
+        w = w / w.sum() if np.all(np.isfinite(w)) and w.sum() > 0 else np.full(len(lib),
+                                                                                1.0 / len(lib))
+        return (tuple(t.name for t in lib), tuple(_unit_area(t.disks) for t in lib),
+                tuple(float(v) for v in w))
     if cfg.balls_per_clump == 4:
-        return (f"{cfg.sand}_table7.1",), (_unit_area(thesis_clump(cfg.sand)),)
+        return (f"{cfg.sand}_table7.1",), (_unit_area(thesis_clump(cfg.sand)),), (1.0,)
     if cfg.balls_per_clump == 2:
         # Section 7.3 clump 1: two equal balls, centre distance = radius (sphericity 0.80)
-        return ("two_ball_S0.80",), (_unit_area([[0.0, 0.0, 1.0], [1.0, 0.0, 1.0]]),)
+        return (("two_ball_S0.80",), (_unit_area([[0.0, 0.0, 1.0], [1.0, 0.0, 1.0]]),),
+                (1.0,))
     raise InputError(f"no built-in clump with {cfg.balls_per_clump} balls: give a clump_library "
                      "(labkit clumps) or use 1, 2 or 4", field="balls_per_clump")
 
@@ -198,9 +208,10 @@ def pour_grains(cfg: ReposeConfig, seed: int):
 
     rng = np.random.default_rng([int(seed), 7919])
     radius = sample_radii(cfg.gradation, cfg.particle_count, rng, cfg.size_convention)
-    names, templates = _templates(cfg)
+    names, templates, weights = _templates(cfg)
     if templates:
-        template = rng.integers(0, len(templates), size=radius.size)
+        # each template stands for its weight's share of the grains
+        template = rng.choice(len(templates), size=radius.size, p=np.asarray(weights))
     else:
         template = np.full(radius.size, -1, dtype=np.int64)
     return GrainSet(radius=radius, template=template, templates=templates,

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from labkit.simulate import ReposeConfig, RunStore, run_many, run_repose, summarise_seeds
+from labkit.simulate.runner import pour_grains
 from labkit.simulate.store import run_key
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -135,3 +136,17 @@ def test_clump_library_uses_the_sands_own_templates(tmp_path):
     run = run_repose(cfg, 0)
     assert run.disks == 3 * 40                    # every grain is a Sile three-ball clump
     assert np.all(np.bincount(run.clump[run.clump >= 0]) == 3)
+
+
+def test_library_weights_set_each_templates_share_of_the_grains(tmp_path):
+    # weights 0.8 / 0.2 (labkit clumps: each template's share of the sample's grains)
+    lib = {"format": "dem-clump-library", "version": 1, "libraries": {"Sile": {"templates": [
+        {"name": "a", "disks": [[-0.2, 0, 0.4], [0.2, 0, 0.4]], "weight": 0.8},
+        {"name": "b", "disks": [[-0.3, 0, 0.3], [0.3, 0, 0.3]], "weight": 0.2}]}}}
+    path = tmp_path / "lib.json"
+    path.write_text(json.dumps(lib))
+    cfg = ReposeConfig(sand="Sile", particle_count=2000, clump_library=str(path),
+                       balls_per_clump=2).resolved()
+    share = np.mean(pour_grains(cfg, 0).template == 0)
+    # binomial sd sqrt(0.8 * 0.2 / 2000) = 0.0089: within 4 sd of 0.8
+    assert abs(share - 0.8) < 4 * 0.0089
