@@ -12,6 +12,7 @@ reports the measured wall time, steps per second, simulated seconds and time to 
 Run::
 
     python benchmarks/repose_sweep_table72.py                    # estimate, ~2-4 min
+    python benchmarks/repose_sweep_table72.py --mode one         # one whole paper pour
     python benchmarks/repose_sweep_table72.py --mode full --workers 2 --out out/table72
 """
 
@@ -69,6 +70,34 @@ def estimate(args):
     return doc
 
 
+def one(args):
+    """One whole paper pour of the sweep, measured; the sweep projected as 25 such runs."""
+    from labkit.simulate import run_repose
+
+    cfg = ReposeConfig(sand=args.sand, friction=args.friction, preset="paper")
+    r = run_repose(cfg, seed=0, keep_arrays=False, png_path=Path(args.out) / "one_pile.png")
+    n_runs = len(SANDS) * len(FRICTIONS)
+    sweep_s = n_runs * r.wall_s / args.workers
+    doc = {"mode": "one", "sand": args.sand, "friction": args.friction,
+           "mean_deg": r.mean_deg, "left_deg": r.left_deg, "right_deg": r.right_deg,
+           "grains": r.particles_total, "disks": r.disks, "dt_s": r.dt_s, "steps": r.steps,
+           "simulated_s": r.simulated_s, "fill_s": r.fill_s, "pour_s": r.pour_s,
+           "settle_s": r.settle_s, "settled": r.settled, "taps": r.taps, "lost": r.lost,
+           "wall_s": r.wall_s, "steps_per_s": r.steps_per_s,
+           "disk_steps_per_s": r.steps_per_s * r.disks, "phase_wall_s": r.phase_wall_s,
+           "peak_overlap": r.peak_overlap, "warnings": list(r.warnings),
+           "projected_sweep_wall_s": sweep_s, "workers": args.workers}
+    print(f"{args.sand} mu={args.friction}: {r.mean_deg:.1f} deg (L {r.left_deg:.1f}, "
+          f"R {r.right_deg:.1f}); {r.particles_total} grains = {r.disks} disks, "
+          f"dt {r.dt_s:.2e} s, {r.steps} steps = {r.simulated_s:.2f} s simulated (pour "
+          f"{r.pour_s:.2f} s, settled {r.settled} at {r.settle_s:.2f} s, {r.taps} taps) in "
+          f"{r.wall_s:.0f} s: {r.steps_per_s:.0f} steps/s; phases "
+          + ", ".join(f"{k} {v:.0f} s" for k, v in r.phase_wall_s.items()))
+    print(f"projected sweep: {n_runs} such runs on {args.workers} cores -> "
+          f"{sweep_s / 3600:.2f} h (goal 0.5 h)")
+    return doc
+
+
 def full(args):
     from labkit.simulate import run_sweep
 
@@ -92,7 +121,12 @@ def full(args):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--mode", choices=["estimate", "full"], default="estimate")
+    ap.add_argument("--mode", choices=["estimate", "one", "full"], default="estimate",
+                    help="estimate: short probe; one: one whole paper pour, measured, and the "
+                         "sweep projected from it; full: the whole sweep")
+    ap.add_argument("--sand", default="Meric", help="sand of --mode one (default Meric)")
+    ap.add_argument("--friction", type=float, default=0.7,
+                    help="friction of --mode one (default 0.7, mid-sweep)")
     ap.add_argument("--workers", type=int, default=2, help="cores used (default 2)")
     ap.add_argument("--probe-s", type=float, default=0.01,
                     help="simulated seconds of fill and of pour in the probe (default 0.01)")
@@ -101,9 +135,9 @@ def main(argv=None):
                          "2,000-disk pour takes 2.5-2.8 s)")
     ap.add_argument("--out", default="out/bench_table72", help="output folder")
     args = ap.parse_args(argv)
-    doc = estimate(args) if args.mode == "estimate" else full(args)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    doc = {"estimate": estimate, "one": one, "full": full}[args.mode](args)
     (out / f"table72_{args.mode}.json").write_text(json.dumps(doc, indent=2))
     print(f"rerun: python benchmarks/repose_sweep_table72.py --mode {args.mode} "
           f"--workers {args.workers}")

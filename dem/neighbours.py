@@ -27,10 +27,13 @@ def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
     ymax = y.max()
     rmax = r.max()
     cs = 2.0 * rmax + skin
-    # cap the number of cells when a few balls are far from the rest
+    # cap the number of cells when a few balls are far from the rest (32 per ball: a pile
+    # spread over a wide plate, with grains in the catch troughs, keeps cells of about a
+    # grain; at 4 per ball the cells of a 2,000-clump pour grew 2-3 grains wide and the
+    # rebuilds slowed the pour 4x)
     area = (xmax - xmin + cs) * (ymax - ymin + cs)
-    if area / (cs * cs) > 4.0 * n + 16.0:
-        cs = np.sqrt(area / (4.0 * n + 16.0))
+    if area / (cs * cs) > 32.0 * n + 64.0:
+        cs = np.sqrt(area / (32.0 * n + 64.0))
     ncx = int((xmax - xmin) / cs) + 1
     ncy = int((ymax - ymin) / cs) + 1
     ncell = ncx * ncy
