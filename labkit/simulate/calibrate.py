@@ -15,7 +15,11 @@ Uncertainty
 -----------
 ``sigma_theta^2 = s_seed^2 / n_seeds + sigma_meas^2`` (pooled seed-to-seed spread of the
 model, and the lab measurement's error), ``sigma_p = sigma_theta / |b|``. A flat response
-(small ``|b|``) gives a large ``sigma_p``: the angle hardly constrains the parameter.
+(small ``|b|``) gives a large ``sigma_p``: the angle hardly constrains the parameter. With
+three or more evaluations ``b`` is the smaller of the local secant's slope and that of a
+least-squares line through all of them (noise can make the last narrow secant arbitrarily
+steep), and with one seed per evaluation ``s_seed / sqrt(n_seeds)`` is replaced by the scatter
+of the evaluations about that line.
 
 Two parameters, one angle
 -------------------------
@@ -206,12 +210,32 @@ def calibrate(evaluate, target_deg: float, bracket=(0.2, 1.0), *, param: str = "
     value = (target_deg - icpt) / slope
     value = min(max(value, lo), hi)
     sd = pooled_sd()
-    sig_theta = math.hypot(sd / math.sqrt(n_seeds()), measurement_sd_deg)
+    sig_model = sd / math.sqrt(n_seeds())
+    noise = f"seed spread {sd:.2f} deg over {n_seeds()} seeds"
+    pts = np.array([(x, m) for x, m, _, n in evals if n and np.isfinite(m)])
+    if len(pts) >= 3 and np.ptp(pts[:, 0]) > 0:
+        # the sensitivity also from a least-squares line through every evaluation: a noisy
+        # model can make the last, narrow bracket's secant arbitrarily steep (and sigma
+        # arbitrarily small); the smaller of the two slopes is the honest one
+        coef = np.polyfit(pts[:, 0], pts[:, 1], 1)
+        resid = pts[:, 1] - np.polyval(coef, pts[:, 0])
+        s_res = math.sqrt(float(np.sum(resid ** 2)) / (len(pts) - 2)) if len(pts) > 2 else 0.0
+        if coef[0] * slope <= 0:
+            slope = 0.0
+        elif abs(coef[0]) < abs(slope):
+            slope = float(coef[0])
+        if not any(n > 1 and np.isfinite(sv) for _, _, sv, n in evals):
+            # one seed per evaluation: the scatter about the line is the model's noise
+            sig_model = s_res
+            noise = f"model scatter {s_res:.2f} deg about the fitted line (1 seed per run)"
+    sig_theta = math.hypot(sig_model, measurement_sd_deg)
     sigma = sig_theta / abs(slope) if slope else math.inf
     stmt = (f"{param} = {value:.3f} +/- {sigma:.3f} matches {target_deg:.1f} deg "
-            f"(slope {slope:.1f} deg per unit, angle sigma {sig_theta:.2f} deg from seed spread "
-            f"{sd:.2f} deg over {n_seeds()} seeds and measurement {measurement_sd_deg:.2f} deg;"
+            f"(slope {slope:.1f} deg per unit, angle sigma {sig_theta:.2f} deg from {noise}"
+            f" and measurement {measurement_sd_deg:.2f} deg;"
             f" {len(evals)} evaluations, {status})")
+    if not slope:
+        stmt += "; the angle does not respond measurably to this parameter here"
     return Calibration(param, float(value), float(sigma), float(target_deg), float(slope),
                        float(sig_theta), float(sd), status, tuple(evals),
                        sum(e[3] for e in evals), stmt, {"bracket": (lo, hi)})
