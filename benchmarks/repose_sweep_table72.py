@@ -75,10 +75,13 @@ def one(args):
     from labkit.simulate import run_repose
 
     cfg = ReposeConfig(sand=args.sand, friction=args.friction, preset="paper")
+    if args.local_damping is not None:
+        cfg = cfg.with_params({"contact.local_damping": args.local_damping})
     r = run_repose(cfg, seed=0, keep_arrays=False, png_path=Path(args.out) / "one_pile.png")
     n_runs = len(SANDS) * len(FRICTIONS)
     sweep_s = n_runs * r.wall_s / args.workers
     doc = {"mode": "one", "sand": args.sand, "friction": args.friction,
+           "local_damping": cfg.resolved().contact.local_damping,
            "mean_deg": r.mean_deg, "left_deg": r.left_deg, "right_deg": r.right_deg,
            "grains": r.particles_total, "disks": r.disks, "dt_s": r.dt_s, "steps": r.steps,
            "simulated_s": r.simulated_s, "fill_s": r.fill_s, "pour_s": r.pour_s,
@@ -133,6 +136,9 @@ def main(argv=None):
     ap.add_argument("--sim-per-run", type=float, default=2.5,
                     help="simulated seconds a paper pour needs (default 2.5: LAMMPS's "
                          "2,000-disk pour takes 2.5-2.8 s)")
+    ap.add_argument("--local-damping", type=float, default=None,
+                    help="PFC local damping of --mode one (default: the paper preset's 0; "
+                         "PFC2D's default is 0.7)")
     ap.add_argument("--out", default="out/bench_table72", help="output folder")
     args = ap.parse_args(argv)
     out = Path(args.out)
