@@ -7,8 +7,8 @@ and 7.4):
    35 mm tip, tip 200 mm above the plate), extended upward by vertical hopper walls so that a
    sample larger than the funnel fits; a horizontal gate closes the tip (the finger of
    Section 5.2).
-2. Fill: the grains are packed in rows on the gate (each with its own width, random order and
-   orientations, and fall onto the gate until the fill is quiet.
+2. Fill: the grains are packed in rows on the gate, each with its own width, in random order
+   and with random orientations, and settle onto the gate until the fill is quiet.
 3. Pour: the gate is removed. If the stream stops while grains remain in the funnel (an arch
    over the tip, frequent in 2D where the tip is only a few grains wide), the funnel is tapped:
    its walls are shaken sideways by about one grain radius and come back. Taps are counted;
@@ -179,8 +179,8 @@ def _shelf_fill(geom: FunnelGeometry, bound: np.ndarray, rng, y_start: float,
     rows from the gate upward (a shelf packing); a row is as tall as its largest grain. A
     lattice with the largest grain's pitch would spread a well-graded sample (sizes 10:1)
     over a column ten times taller, and its grains would reach the tip at free-fall speed
-    instead of resting on the gate as the lab's sand rests on the finger. Each row is
-    centred and its slack shared out at random between the gaps.
+    instead of resting on the gate as the lab's sand rests on the finger. A row's slack is
+    shared out at random between its gaps.
 
     Returns
     -------

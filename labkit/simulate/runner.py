@@ -187,9 +187,8 @@ def _templates(cfg: ReposeConfig):
         if not lib:
             raise InputError("the clump library has no templates", file=cfg.clump_library,
                              field="clump_library")
-        w = np.array([t.weight for t in lib])
-        w = w / w.sum() if np.all(np.isfinite(w)) and w.sum() > 0 else np.full(len(lib),
-                                                                                1.0 / len(lib))
+        w = np.array([t.weight for t in lib])     # finite and >= 0 (the loader checks)
+        w = w / w.sum() if w.sum() > 0 else np.full(len(lib), 1.0 / len(lib))
         return (tuple(t.name for t in lib), tuple(_unit_area(t.disks) for t in lib),
                 tuple(float(v) for v in w))
     if cfg.balls_per_clump == 4:
@@ -285,7 +284,7 @@ def run_repose(config: ReposeConfig, seed: int = 0, *, keep_arrays: bool = True,
                         f" = {pour.ke_final / max(pour.pe_released, 1e-300):.1e} of PE released)")
     if pour.jammed:
         warnings.append(f"{pour.left_in_funnel} grain(s) left in the funnel (jammed)")
-    if getattr(pour, "funnel_lifted", False):
+    if pour.funnel_lifted:
         warnings.append(f"funnel lifted away after {pour.taps} taps could not clear an arch")
     if pour.peak_overlap > PEAK_OVERLAP_WARN:
         warnings.append(f"contacts soft for this sample: a grain was squeezed by "
@@ -330,7 +329,7 @@ def run_repose(config: ReposeConfig, seed: int = 0, *, keep_arrays: bool = True,
         steps_per_s=pour.steps_per_s, ke_final_j=pour.ke_final,
         pe_released_j=pour.pe_released, code_version=version, warnings=tuple(warnings),
         log=tuple(pour.log), phase_wall_s=dict(pour.phase_wall_s),
-        peak_overlap=float(getattr(pour, "peak_overlap", math.nan)),
+        peak_overlap=float(pour.peak_overlap),
         x_m=pour.x if keep else None, y_m=pour.y if keep else None,
         r_m=pour.r if keep else None, clump=pour.clump if keep else None,
         on_plate=pour.on_plate if keep else None)
