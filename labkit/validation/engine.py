@@ -37,7 +37,8 @@ class DemPredictor:
         Progress bar over runs (stderr).
 
     retries : int
-        A run the engine cannot finish (an instability) is replaced by the same
+        A run the engine cannot finish (an instability), or whose pile gives no angle (too
+        few profile points on a flank of a small pile), is replaced by the same
         configuration with seed ``seed + RETRY_SEED_STEP * k``, k = 1..retries; each
         replacement is listed in ``substitutions`` (and so in the report). With none
         left, the predictor raises :class:`ComputationError`.
@@ -83,25 +84,28 @@ class DemPredictor:
             else:
                 self.runs_new += 1
         out = np.array([r.mean_deg for r in runs], float).reshape(len(cfgs), len(seeds))
-        bad = np.argwhere(~np.isfinite(out))
-        if bad.size:
-            i, s = bad[0]
+        for i, s in np.argwhere(~np.isfinite(out)):
             run = runs[i * len(seeds) + s]
-            raise ComputationError(f"no angle for {cfgs[i].label()} seed {seeds[s]}: "
-                                   + "; ".join(run.warnings))
+            why = "no angle: " + "; ".join(run.warnings)
+            out[i, s] = self._one(cfgs[i], seeds[s], first=1, why=why).mean_deg
         return out
 
-    def _one(self, cfg, seed):
+    def _one(self, cfg, seed, first=0, why=None):
+        """The run of ``cfg`` at ``seed``, or at the next replacement seed that finishes with
+        an angle (``first`` = 1 when ``seed`` itself is known to have failed for ``why``)."""
         from labkit.simulate.runner import run_many
 
-        last = None
-        for k in range(self.retries + 1):
+        last = why
+        for k in range(first, self.retries + 1):
             s = seed + RETRY_SEED_STEP * k
             try:
                 (run,) = run_many([cfg], [s], scheduler=self.scheduler, store=self.store,
                                   progress=False, workers=1)
             except ComputationError as exc:
                 last = exc
+                continue
+            if not np.isfinite(run.mean_deg):
+                last = "no angle: " + "; ".join(run.warnings)
                 continue
             if k:
                 self.substitutions.append(f"{cfg.label()} seed {seed} -> {s} ({last})")

@@ -10,7 +10,7 @@ from labkit.errors import ComputationError
 from labkit.validation.engine import RETRY_SEED_STEP, DemPredictor
 
 
-def fake_run_many(bad_seeds):
+def fake_run_many(bad_seeds, no_angle_seeds=()):
     store = {}
 
     def run_many(configs, seeds, scheduler=None, store_=None, progress=True, workers=None,
@@ -24,6 +24,10 @@ def fake_run_many(bad_seeds):
                     continue
                 cached = key in store
                 store[key] = 20 + 10 * c.friction + 0.001 * s
+                if s in no_angle_seeds:
+                    out.append(SimpleNamespace(mean_deg=float("nan"), cached=cached,
+                                               warnings=("no angle: left flank too short",)))
+                    continue
                 out.append(SimpleNamespace(mean_deg=store[key], cached=cached, warnings=()))
         if failed:
             raise ComputationError(f"{len(failed)} run(s) failed")
@@ -51,6 +55,17 @@ def test_failed_run_is_replaced_and_recorded(monkeypatch):
     # seed 2 failed: replaced by seed 2 + RETRY_SEED_STEP
     assert a[0, 1] == pytest.approx(25 + 0.001 * (2 + RETRY_SEED_STEP))
     assert len(p.substitutions) == 1 and "seed 2 ->" in p.substitutions[0]
+
+
+def test_run_without_an_angle_is_replaced_and_recorded(monkeypatch):
+    # seed 1 finishes but its pile has no measurable flank: replaced by 1 + RETRY_SEED_STEP,
+    # whose angle is 20 + 10 * 0.5 + 0.001 * (1 + RETRY_SEED_STEP)
+    monkeypatch.setattr(runner, "run_many", fake_run_many(set(), no_angle_seeds={1}))
+    p = DemPredictor(store=None, workers=1, progress=False)
+    a = p([{"friction": 0.5}], [1, 2])
+    assert a[0, 0] == pytest.approx(25 + 0.001 * (1 + RETRY_SEED_STEP))
+    assert a[0, 1] == pytest.approx(25.002)
+    assert len(p.substitutions) == 1 and "left flank too short" in p.substitutions[0]
 
 
 def test_no_store_means_no_retry(monkeypatch):
