@@ -86,7 +86,7 @@ class DemPredictor:
         out = np.array([r.mean_deg for r in runs], float).reshape(len(cfgs), len(seeds))
         for i, s in np.argwhere(~np.isfinite(out)):
             run = runs[i * len(seeds) + s]
-            why = "no angle: " + "; ".join(run.warnings)
+            why = "; ".join(run.warnings)   # the runner's "no angle: ..." is among them
             out[i, s] = self._one(cfgs[i], seeds[s], first=1, why=why).mean_deg
         return out
 
@@ -105,7 +105,7 @@ class DemPredictor:
                 last = exc
                 continue
             if not np.isfinite(run.mean_deg):
-                last = "no angle: " + "; ".join(run.warnings)
+                last = "; ".join(run.warnings)
                 continue
             if k:
                 self.substitutions.append(f"{cfg.label()} seed {seed} -> {s} ({last})")
