@@ -276,10 +276,12 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
     ``s_i``, pooled seed sd ``s_model``, ``S`` seeds). The step is Levenberg-Marquardt's,
     ``(J^T W^2 J + lambda diag(J^T W^2 J)) dtheta = J^T W^2 r`` (Marquardt 1963,
     doi:10.1137/0111030), with ``lambda`` raised tenfold when chi-square rises (at most
-    three tries a step), clipped to the bounds. The covariance is ``(J^T W^2 J)^-1``
-    times ``max(1, chi2/dof)`` (the Birge ratio, so an underfitting model widens its
-    intervals). The Jacobian reported is the one of the last step (the parameters moved by
-    less than its tolerance since).
+    three tries a step), clipped to the bounds. A trial point where the predictor raises
+    :class:`ComputationError` (no angle) is a rejected step too, retried with ``lambda`` at
+    least 1 (the step at least halved), and listed in the warnings. The covariance is
+    ``(J^T W^2 J)^-1`` times ``max(1, chi2/dof)`` (the Birge ratio, so an underfitting model
+    widens its intervals). The Jacobian reported is the one of the last step (the parameters
+    moved by less than its tolerance since).
     """
     seeds = tuple(model.seeds if seeds is None else seeds)
     param = Parameterization.build(model, table)
@@ -326,7 +328,16 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
             t_new = param.clip(theta + step)
             if np.allclose(t_new, theta):
                 break
-            runs_new = evaluate(predict, param, t_new, seeds)
+            try:
+                runs_new = evaluate(predict, param, t_new, seeds)
+            except ComputationError as exc:
+                # the model has no angle there (e.g. no pile on a frictionless plate): a
+                # rejected step, retried at least halved (lambda >= 1)
+                where = ", ".join(f"{lb}={v:.4g}"
+                                  for lb, v in zip(param.labels, t_new, strict=True))
+                warnings.append(f"step to {where} rejected: {exc}")
+                lam = max(lam * 10.0, 1.0)
+                continue
             n_runs += runs_new.size
             chi2_new, sig_new = chi2_of(runs_new)
             if chi2_new <= chi2 + 1e-9:

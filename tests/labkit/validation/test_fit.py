@@ -81,3 +81,23 @@ def test_parameterization_masks_rows():
     assert p.masks.tolist() == [[True] * 3 + [False] * 3, [False] * 3 + [True] * 3]
     cfgs = p.configs(np.array([0.1, 0.2]))
     assert [c["friction"] for c in cfgs] == [0.1] * 3 + [0.2] * 3
+
+
+def test_step_into_a_region_without_an_angle_is_rejected_and_retried():
+    # angle = 20 + 40 sqrt(mu), and no pile (ComputationError) below mu = 0.05. The data are
+    # at mu = 0.16 (36 deg). From mu = 1 the Gauss-Newton step, (60 - 36) / 20 = 1.2 down,
+    # clips to the bound 0 where there is no angle; halved (lambda = 1) it lands at 0.4, and
+    # the following steps converge on 0.16
+    from labkit.errors import ComputationError
+
+    def predict(configs, seeds):
+        if any(c["friction"] < 0.05 for c in configs):
+            raise ComputationError("no pile")
+        return np.array([[20 + 40 * math.sqrt(c["friction"]) for _ in seeds] for c in configs])
+
+    t = MeasurementTable.from_frame(pd.DataFrame({"sand": ["A"] * 3, "repose_deg": [36.0] * 3}))
+    m = ModelFile.from_dict({"seeds": [0], "calibrate": [
+        {"name": "friction", "start": 1.0, "step": 0.05, "lower": 0.0, "upper": 2.0}]})
+    cal = calibrate(predict, m, t, max_iter=10)
+    assert cal.theta[0] == pytest.approx(0.16, abs=1e-3)
+    assert any("rejected: no pile" in w for w in cal.warnings)
