@@ -30,6 +30,21 @@ from labkit.validation.workflow import validate  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def _print_residuals_and_diagnosis(res, table=False):
+    """Mean residual per grading, the diagnosis (its table if asked) and the top three
+    covariates the residual follows."""
+    pred = res.predictions()
+    for g in ("uniform", "well"):
+        sel = pred["grading"] == g
+        print(f"  mean residual {g:<8s} {pred.loc[sel, 'residual_deg'].mean():+.2f} deg")
+    print("diagnosis:", res.diagnosis.message)
+    if table:
+        print(res.diagnosis.table().to_string(index=False))
+    for a in res.diagnosis.association[:3]:
+        print(f"  residual vs {a['covariate']}: {a['test']} {a['signed']:+.2f} "
+              f"(p = {a['p_value']:.2g})")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", default=None, help="DEM seeds (default: the model file's)")
@@ -51,15 +66,7 @@ def main(argv=None):
     print(f"friction {s['parameters']['friction']:.3f} +- {s['parameter_se']['friction']:.3f};"
           f" RMSE {s['rmse_deg']:.2f} deg, bias {s['bias_deg']:+.2f}, chi2 {s['chi2']:.1f}/"
           f"{s['dof']}")
-    pred = one.predictions()
-    for g in ("uniform", "well"):
-        sel = pred["grading"] == g
-        print(f"  mean residual {g:<8s} {pred.loc[sel, 'residual_deg'].mean():+.2f} deg")
-    print("diagnosis:", one.diagnosis.message)
-    print(one.diagnosis.table().to_string(index=False))
-    for a in one.diagnosis.association[:3]:
-        print(f"  residual vs {a['covariate']}: {a['test']} {a['signed']:+.2f} "
-              f"(p = {a['p_value']:.2g})")
+    _print_residuals_and_diagnosis(one, table=True)
     per = dataclasses.replace(model, calibrate=tuple(
         dataclasses.replace(p, per="grading") for p in model.calibrate))
     two = validate(predict, per, table, seeds=seeds, run_diagnosis=False)
@@ -123,14 +130,7 @@ def pfc2d_case():
         print(f"friction {s['parameters']['friction']:.3f} +- "
               f"{s['parameter_se']['friction']:.3f}; RMSE {s['rmse_deg']:.2f} deg, "
               f"chi2 {s['chi2']:.1f}/{s['dof']}")
-        pred = res.predictions()
-        for g in ("uniform", "well"):
-            sel = pred["grading"] == g
-            print(f"  mean residual {g:<8s} {pred.loc[sel, 'residual_deg'].mean():+.2f} deg")
-        print("diagnosis:", res.diagnosis.message)
-        for a in res.diagnosis.association[:3]:
-            print(f"  residual vs {a['covariate']}: {a['test']} {a['signed']:+.2f} "
-                  f"(p = {a['p_value']:.2g})")
+        _print_residuals_and_diagnosis(res)
     added = ModelFile.from_dict({**base, "candidates": [offset]}).with_effect(
         "friction_by_grading", start=-0.3)
     after = validate(pfc2d_predict, added, table, model_sd_deg=0.5, run_diagnosis=False)

@@ -437,11 +437,16 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
         snapshot=snap if keep_snapshot else None, log=tuple(log))
 
 
+def _trough_width(depth):
+    """Width of one catch trough, m (it also sets how far out a grain has escaped)."""
+    return max(0.15, 5 * depth)
+
+
 def _add_troughs(sim, half_width, depth, material):
     """V-shaped catch troughs beyond both plate ends: a grain that leaves the plate drops in
     and wedges at the bottom (on a flat tray a plain disk would roll for ever and keep the
     kinetic energy up)."""
-    w = max(0.15, 5 * depth)
+    w = _trough_width(depth)
     for s in (-1.0, 1.0):
         x0 = s * half_width
         sim.add_polyline([(x0, -1e-3), (x0 + s * 0.5 * w, -depth - 0.5 * w),
@@ -451,8 +456,9 @@ def _add_troughs(sim, half_width, depth, material):
 def _escape_box(half_width, depth, top):
     """(xmin, ymin, xmax, ymax), m: beyond it a grain has cleared the catch troughs and would
     fall for ever (it would keep the kinetic energy up and stretch the neighbour grid)."""
-    reach = half_width + max(0.15, 5 * depth) + 0.05
-    return (-reach, -depth - max(0.15, 5 * depth) - 0.05, reach, top)
+    w = _trough_width(depth)
+    reach = half_width + w + 0.05
+    return (-reach, -depth - w - 0.05, reach, top)
 
 
 def _count_grains(snap, mask) -> int:

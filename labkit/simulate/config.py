@@ -38,12 +38,16 @@ import json
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from labkit.errors import InputError
 from labkit.simulate.sample import (
     SANDS,
     THESIS_SPECIFIC_GRAVITY,
+    bin_mean_d2,
     density_from_gs,
     normalise_gradation,
+    number_fractions,
     thesis_gradation,
 )
 
@@ -147,9 +151,7 @@ def pile_height_mm(gradation, count: int, size_convention: str = "diameter",
     11.7
     """
     bins = normalise_gradation(gradation)
-    w = [b[2] for b in bins]
-    ed2 = [(b[0] ** 2 + b[0] * b[1] + b[1] ** 2) / 3.0 for b in bins]
-    mean_d2 = sum(w) / sum(wk / ek for wk, ek in zip(w, ed2, strict=True))
+    mean_d2 = float(np.dot(number_fractions(bins), bin_mean_d2(bins)))
     if size_convention == "radius":
         mean_d2 *= 4.0
     area = count * math.pi / 4.0 * mean_d2

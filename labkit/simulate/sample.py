@@ -189,6 +189,19 @@ def normalise_gradation(bins, *, field="gradation"):
     return tuple((lo, hi, w / total) for lo, hi, w in out if w > 0)
 
 
+def bin_mean_d2(bins) -> np.ndarray:
+    """``E[d^2]`` of each bin, mm^2: ``(a^2 + ab + b^2) / 3`` for d uniform on ``[a, b]``."""
+    return np.array([(b[0] ** 2 + b[0] * b[1] + b[1] ** 2) / 3.0 for b in bins])
+
+
+def number_fractions(bins) -> np.ndarray:
+    """Share of the grains in each bin that gives the bins their mass fractions (2D grains:
+    mass as d^2), ``w_k / E_k[d^2]`` normalised."""
+    w = np.array([b[2] for b in bins], dtype=float)
+    f = w / bin_mean_d2(bins)
+    return f / f.sum()
+
+
 def bin_counts(bins, n: int) -> np.ndarray:
     """Grains per bin so that the *model's* mass fractions match the gradation.
 
@@ -205,10 +218,7 @@ def bin_counts(bins, n: int) -> np.ndarray:
     >>> bin_counts(((0.21, 0.42, 0.5), (0.42, 1.19, 0.5)), 1000).tolist()
     [871, 129]
     """
-    w = np.array([b[2] for b in bins], dtype=float)
-    ed2 = np.array([(b[0] ** 2 + b[0] * b[1] + b[1] ** 2) / 3.0 for b in bins])
-    frac = (w / ed2) / np.sum(w / ed2)
-    raw = frac * n
+    raw = number_fractions(bins) * n
     counts = np.floor(raw).astype(np.int64)
     short = n - int(counts.sum())
     if short > 0:
