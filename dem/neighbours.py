@@ -138,40 +138,52 @@ def segment_point(px, py, ax, ay, bx, by):
 
 @njit(cache=True)
 def build_wall_pairs(x, y, r, wax, way, wbx, wby, wact, skin, old_i, old_w, old_h):
-    """Ball-wall Verlet list (brute force over walls, done only at rebuilds)."""
+    """Ball-wall Verlet list with history merged from the previous list.
+
+    Each wall tests only the balls whose centres fall in its bounding box grown by the
+    largest radius and the skin (balls sorted by x, found by bisection): a drum of 72 short
+    segments rebuilt every ~17 steps spent about as long here, testing every ball against
+    every wall, as on the contacts. The pairs come out sorted by ``i * nw + w``, the order of
+    the brute-force loop, so forces sum in the same order.
+    """
     n = x.shape[0]
     nw = wax.shape[0]
     nh = old_h.shape[1]
-    cap = 2 * n + 16
-    qi = np.empty(cap, np.int64)
-    qw = np.empty(cap, np.int64)
+    keys = np.empty(2 * n + 16, np.int64)
     m = 0
-    for i in range(n):
+    if n > 0 and nw > 0:
+        order = np.argsort(x)
+        xs = x[order]
+        grow = r.max() + skin
         for w in range(nw):
             if wact[w] == 0:
                 continue
-            t, l2 = segment_point(x[i], y[i], wax[w], way[w], wbx[w], wby[w])
-            if t < 0.0:
-                t = 0.0
-            elif t > 1.0:
-                t = 1.0
-            dx = x[i] - (wax[w] + t * (wbx[w] - wax[w]))
-            dy = y[i] - (way[w] + t * (wby[w] - way[w]))
-            rr = r[i] + skin
-            if dx * dx + dy * dy < rr * rr:
-                if m == cap:
-                    cap *= 2
-                    nqi = np.empty(cap, np.int64)
-                    nqw = np.empty(cap, np.int64)
-                    nqi[:m] = qi[:m]
-                    nqw[:m] = qw[:m]
-                    qi = nqi
-                    qw = nqw
-                qi[m] = i
-                qw[m] = w
-                m += 1
-    qi = qi[:m].copy()
-    qw = qw[:m].copy()
+            lo = np.searchsorted(xs, min(wax[w], wbx[w]) - grow)
+            hi = np.searchsorted(xs, max(wax[w], wbx[w]) + grow, side="right")
+            ylo = min(way[w], wby[w]) - grow
+            yhi = max(way[w], wby[w]) + grow
+            for q in range(lo, hi):
+                i = order[q]
+                if y[i] < ylo or y[i] > yhi:
+                    continue
+                t, l2 = segment_point(x[i], y[i], wax[w], way[w], wbx[w], wby[w])
+                if t < 0.0:
+                    t = 0.0
+                elif t > 1.0:
+                    t = 1.0
+                dx = x[i] - (wax[w] + t * (wbx[w] - wax[w]))
+                dy = y[i] - (way[w] + t * (wby[w] - way[w]))
+                rr = r[i] + skin
+                if dx * dx + dy * dy < rr * rr:
+                    if m == keys.shape[0]:
+                        grown = np.empty(2 * m, np.int64)
+                        grown[:m] = keys[:m]
+                        keys = grown
+                    keys[m] = i * nw + w
+                    m += 1
+    keys = np.sort(keys[:m])
+    qi = keys // nw if nw > 0 else keys
+    qw = keys % nw if nw > 0 else keys
     qh = np.zeros((m, nh))
     a = 0
     nold = old_i.shape[0]
