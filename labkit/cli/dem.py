@@ -61,8 +61,9 @@ def add_model_options(p, *, sand_many: bool = False) -> None:
                    help="funnel tip above the plate, mm (lab: 200)")
     p.add_argument("--sample-mass-g", type=float, default=None,
                    help="lab sample mass, g: grains = paper count x mass / 750 g")
-    p.add_argument("--geometry", choices=["funnel", "peers"], default=None,
-                   help="funnel pour (thesis) or the peers' LAMMPS plain-disk pour")
+    p.add_argument("--geometry", choices=["funnel", "peers", "drum"], default=None,
+                   help="funnel pour (thesis), the peers' LAMMPS plain-disk pour, or a "
+                        "rotating drum (dynamic angle; --set drum_froude=, drum_turns=)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="set any model parameter by dotted name, e.g. "
                         "effects.rolling_resistance.mu_r=0.1 or contact.restitution=0.4 "

@@ -14,7 +14,7 @@ from matplotlib.collections import EllipseCollection  # noqa: E402
 from labkit.fileio import save_figure  # noqa: E402
 from labkit.repose.result import ReposeResult  # noqa: E402
 
-__all__ = ["plot_model_pile", "plot_photo", "draw_measurement"]
+__all__ = ["plot_model_pile", "plot_photo", "draw_measurement", "plot_drum_run"]
 
 
 def _line_points(fit, y_lo, y_hi):
@@ -122,4 +122,54 @@ def plot_photo(image, result: ReposeResult, frame, path, *, width_in: float = 10
     ax.set_xlim(0, w)
     ax.set_ylim(h, 0)
     ax.set_axis_off()
+    return save_figure(fig, path, dpi=dpi)
+
+
+def plot_drum_run(res, path, *, title: str = "", dpi: int = 150):
+    """Draw a rotating-drum run: the bed at the end (turned so that gravity points down)
+    and the sampled bed tilts and surface slopes against time, with the tilts' mean.
+
+    Parameters
+    ----------
+    res : dem.scenarios.DrumResult
+        The run (lengths in metres, angles in degrees).
+    path : str or Path
+        PNG file to write (atomically).
+
+    Returns
+    -------
+    Path
+    """
+    mm = 1e3
+    phi = res.omega * (res.simulated_s - res.fill_s)
+    c, s = np.cos(phi), np.sin(phi)
+    xg = res.x * c + res.y * s
+    yg = -res.x * s + res.y * c
+    fig, (ax, at) = plt.subplots(1, 2, figsize=(10.0, 4.2),
+                                 gridspec_kw={"width_ratios": [1, 1.4]})
+    d = 2 * res.r * mm
+    ax.add_collection(EllipseCollection(
+        d, d, np.zeros(d.size), units="xy", offsets=np.column_stack([xg * mm, yg * mm]),
+        offset_transform=ax.transData, facecolors="#c8a165", edgecolors="#6b5330",
+        linewidths=0.2))
+    t = np.linspace(0, 2 * np.pi, 200)
+    R = res.radius * mm
+    ax.plot(R * np.cos(t), R * np.sin(t), color="0.3", lw=1.0)
+    ax.set_xlim(-1.05 * R, 1.05 * R)
+    ax.set_ylim(-1.05 * R, 1.05 * R)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ax.set_title("bed at the end (gravity down)", fontsize=9)
+    at.plot(res.times_s, res.surface_deg, ".-", lw=0.5, ms=1.5, color="0.6",
+            label=f"surface line fit (mean {res.surface_mean_deg:.2f} deg)")
+    at.plot(res.times_s, res.angles_deg, ".-", lw=0.6, ms=2, color="#6b5330",
+            label="bed tilt")
+    at.axhline(res.mean_deg, color="C3", lw=1.2,
+               label=f"tilt mean {res.mean_deg:.2f} +/- {res.mean_se_deg:.2f} deg")
+    at.set_xlabel("time (s)")
+    at.set_ylabel("angle (deg)")
+    at.legend(fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=10)
     return save_figure(fig, path, dpi=dpi)

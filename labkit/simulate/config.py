@@ -119,12 +119,14 @@ PRESETS = {
                                  restitution=0.3, time_step_s=6.0e-6, local_damping=0.2),
         "settle_ke_fraction": 1.0e-3, "max_simulated_s": 4.0, "drop_height_mm": 20.0,
         "drop_over_pile": 1.5, "fill_time_s": 0.03,
+        "drum_froude": 0.025, "drum_fill": 0.35, "drum_turns": 0.64,
     },
     "paper": {
         "count_uniform": 2000, "count_well": 1251,
         "contact": ContactParams(),
         "settle_ke_fraction": 1.0e-5, "max_simulated_s": 12.0, "drop_height_mm": 200.0,
         "drop_over_pile": 1.5, "fill_time_s": 0.3,
+        "drum_froude": 0.025, "drum_fill": 0.35, "drum_turns": 2.0,
     },
 }
 
@@ -221,9 +223,16 @@ class ReposeConfig:
         Lab sample mass; the count is the paper count times ``sample_mass_g / 750 g``.
     preset : {"quick", "paper"}
         Fills the unset values (count, contact, settling).
-    geometry : {"funnel", "peers"}
-        The thesis's funnel pour, or the peers' plain pour from a 9 mm wide region 200-250 mm
-        above a 600 mm floor (``../shared/peers/repose_lammps.in``).
+    geometry : {"funnel", "peers", "drum"}
+        The thesis's funnel pour; the peers' plain pour from a 9 mm wide region 200-250 mm
+        above a 600 mm floor (``../shared/peers/repose_lammps.in``); or a rotating drum
+        (:func:`dem.scenarios.rotating_drum`: the dynamic angle of repose, a time average
+        that scatters far less from seed to seed than a small 2D heap). In the drum the
+        lining plays the base plate's part: ``base_friction`` is the grain-lining friction.
+    drum_froude, drum_fill, drum_turns : float, optional
+        Drum only: speed as the Froude number ``omega^2 R / g``, the fraction of the drum
+        the grains fill (it sets the drum's radius), and the revolutions measured (after a
+        spin-up of 0.3); defaults from the preset (0.025, 0.35; 0.64 quick, 2 paper).
     contact : ContactParams, optional
         Contact law and time step; default from the preset.
     settle_ke_fraction : float, optional
@@ -251,6 +260,9 @@ class ReposeConfig:
     sample_mass_g: float | None = None
     preset: str = "quick"
     geometry: str = "funnel"
+    drum_froude: float | None = None
+    drum_fill: float | None = None
+    drum_turns: float | None = None
     contact: ContactParams | None = None
     settle_ke_fraction: float | None = None
     max_simulated_s: float | None = None
@@ -277,9 +289,12 @@ class ReposeConfig:
         if self.shape not in ("clumps", "balls"):
             raise InputError(f"shape must be 'clumps' or 'balls', got {self.shape!r}",
                              field="shape")
-        if self.geometry not in ("funnel", "peers"):
-            raise InputError(f"geometry must be 'funnel' or 'peers', got {self.geometry!r}",
-                             field="geometry")
+        if self.geometry not in ("funnel", "peers", "drum"):
+            raise InputError(f"geometry must be 'funnel', 'peers' or 'drum', got "
+                             f"{self.geometry!r}", field="geometry")
+        if self.drum_fill is not None and not 0.0 < float(self.drum_fill) <= 0.5:
+            raise InputError(f"drum_fill must be in (0, 0.5], got {self.drum_fill}",
+                             field="drum_fill")
         if self.size_convention not in ("diameter", "radius"):
             raise InputError("size_convention must be 'diameter' or 'radius'",
                              field="size_convention")
@@ -296,7 +311,8 @@ class ReposeConfig:
                 raise InputError("particle_count must be >= 1", field="particle_count")
             set_(self, "particle_count", int(self.particle_count))
         for name in ("drop_height_mm", "sample_mass_g", "density_kg_m3", "specific_gravity",
-                     "settle_ke_fraction", "max_simulated_s"):
+                     "settle_ke_fraction", "max_simulated_s", "drum_froude", "drum_fill",
+                     "drum_turns"):
             if getattr(self, name) is not None:
                 set_(self, name, _positive(name, getattr(self, name)))
         if (self.specific_gravity is None and self.density_kg_m3 is None
@@ -447,6 +463,9 @@ class ReposeConfig:
             contact=self.contact or p["contact"],
             settle_ke_fraction=self.settle_ke_fraction or p["settle_ke_fraction"],
             max_simulated_s=self.max_simulated_s or p["max_simulated_s"],
+            drum_froude=self.drum_froude or p["drum_froude"],
+            drum_fill=self.drum_fill or p["drum_fill"],
+            drum_turns=self.drum_turns or p["drum_turns"],
             drop_height_mm=self.drop_height_mm or max(
                 p["drop_height_mm"],
                 p["drop_over_pile"] * pile_height_mm(gradation, count, self.size_convention)),

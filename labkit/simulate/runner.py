@@ -252,6 +252,9 @@ def run_repose(config: ReposeConfig, seed: int = 0, *, keep_arrays: bool = True,
                        tangential_damping=1.0 if cfg.geometry == "peers" else 0.0,
                        local_damping=c.local_damping)
     effects = {name: dict(params) for name, params in cfg.effects}
+    if cfg.geometry == "drum":
+        return _drum_run(config, cfg, seed, grains, spec, effects, keep_arrays=keep_arrays,
+                         png_path=png_path, threads=threads)
     try:
         if cfg.geometry == "funnel":
             pour = funnel_pour(grains, friction=cfg.friction, base_friction=cfg.base_friction,
@@ -333,6 +336,57 @@ def run_repose(config: ReposeConfig, seed: int = 0, *, keep_arrays: bool = True,
         x_m=pour.x if keep else None, y_m=pour.y if keep else None,
         r_m=pour.r if keep else None, clump=pour.clump if keep else None,
         on_plate=pour.on_plate if keep else None)
+
+
+def _drum_run(config, cfg, seed, grains, spec, effects, *, keep_arrays, png_path, threads):
+    """:func:`run_repose` for ``geometry="drum"``: the drum's mean bed tilt (dynamic angle).
+
+    ``mean_deg`` is the mean over the measured turns and ``mean_se_deg`` its batch-means
+    standard error (:func:`dem.scenarios.rotating_drum`; the surface line fit's mean is in
+    the run's log); ``left_deg``/``right_deg`` the means of the first and second half of the
+    samples (their difference shows a drift); pile height and width do not apply (NaN).
+    """
+    from dem.scenarios import DrumGeometry, rotating_drum
+
+    geom = DrumGeometry(fill_fraction=cfg.drum_fill, froude=cfg.drum_froude)
+    try:
+        res = rotating_drum(grains, friction=cfg.friction, wall_friction=cfg.base_friction,
+                            contact=spec, geometry=geom, effects=effects,
+                            measure_turns=cfg.drum_turns, seed=seed, threads=threads)
+    except Exception as exc:  # the engine's InstabilityError, a fill that does not fit
+        raise ComputationError(f"{cfg.label()} seed {seed}: {type(exc).__name__}: {exc}") \
+            from exc
+    warnings = []
+    if res.peak_overlap > PEAK_OVERLAP_WARN:
+        warnings.append(f"contacts soft for this sample: a grain was squeezed by "
+                        f"{res.peak_overlap:.2f} of its radius (above {PEAK_OVERLAP_WARN}); "
+                        "raise contact.youngs_modulus_pa")
+    if not math.isfinite(res.mean_deg):
+        warnings.append("no angle: the free surface had fewer than 3 envelope points")
+    halves = np.array_split(res.angles_deg, 2)
+    if png_path is not None:
+        from labkit.repose.figures import plot_drum_run
+
+        plot_drum_run(res, png_path, title=f"{cfg.label()} seed {seed}")
+    h = config_hash(cfg)
+    version = code_version()
+    keep = keep_arrays
+    return ReposeRun(
+        config=config, seed=seed, key=run_key(h, seed, version), config_hash=h,
+        mean_deg=res.mean_deg, left_deg=float(np.nanmean(halves[0])),
+        right_deg=float(np.nanmean(halves[1])), mean_se_deg=res.mean_se_deg,
+        height_mm=math.nan, base_width_mm=2e3 * res.radius, particles=res.n_grains,
+        particles_total=res.n_grains, disks=res.n_disks, lost=0, left_in_funnel=0, taps=0,
+        settled=True, jammed=False, steps=res.steps, dt_s=res.dt,
+        simulated_s=res.simulated_s, fill_s=res.fill_s, pour_s=math.nan,
+        settle_s=res.simulated_s - res.fill_s, wall_s=res.wall_s,
+        steps_per_s=res.steps_per_s, ke_final_j=math.nan, pe_released_j=math.nan,
+        code_version=version, warnings=tuple(warnings),
+        log=res.log + (f"surface line fit: mean {res.surface_mean_deg:.3f} deg",),
+        phase_wall_s={}, peak_overlap=res.peak_overlap,
+        x_m=res.x if keep else None, y_m=res.y if keep else None,
+        r_m=res.r if keep else None, clump=res.clump if keep else None,
+        on_plate=np.ones(res.x.size, bool) if keep else None)
 
 
 def _task(payload):
