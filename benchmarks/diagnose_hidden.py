@@ -1,7 +1,7 @@
 """Hidden-effect benchmark: for each hidden effect of the standard 8-test design, the
 diagnosis's ranking, the fitted strength against the truth and the RMSE before/after.
 
-Run:  python benchmarks/diagnose_hidden.py [--seeds 1,2] [--count 120] [--store PATH]
+Run:  python benchmarks/diagnose_hidden.py [--test drum|funnel] [--seeds 1] [--store PATH]
       [--write-sample samples/hidden]
       python benchmarks/diagnose_hidden.py --sample-only samples/hidden
 
@@ -21,6 +21,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from labkit.fileio import write_csv  # noqa: E402
 from labkit.validation.engine import DemPredictor  # noqa: E402
 from labkit.validation.hidden import (  # noqa: E402
+    DRUM_SETUP,
+    STANDARD_MODEL,
+    STANDARD_TRUTH,
     HiddenCase,
     run_hidden,
     standard_cases,
@@ -34,8 +37,11 @@ from labkit.validation.synth import synthesize  # noqa: E402
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--seeds", default="1,2", help="DEM seeds per row (comma list)")
-    ap.add_argument("--count", type=int, default=150, help="grains per pour")
+    ap.add_argument("--test", choices=["drum", "funnel"], default="drum",
+                    help="virtual test: the standard drum (hidden.DRUM_SETUP) or the quick "
+                         "funnel pour")
+    ap.add_argument("--seeds", default="1", help="DEM seeds per row (comma list)")
+    ap.add_argument("--count", type=int, default=150, help="grains per test")
     ap.add_argument("--no-user", action="store_true",
                     help="skip the case of an effect outside the candidates")
     ap.add_argument("--noise", type=float, default=0.5, help="measurement noise, deg")
@@ -47,16 +53,16 @@ def main(argv=None):
                     help="also write the shipped hidden-effect sample into DIR")
     args = ap.parse_args(argv)
     seeds = tuple(int(s) for s in args.seeds.split(","))
-    setup = {"preset": "quick", "particle_count": args.count}
+    setup = test_setup(args.test, args.count)
     predict = DemPredictor(store=args.store, workers=args.workers, progress=True)
-    model = standard_model(setup, seeds=seeds, probes={"cohesion": 1e-3})
+    model = standard_model(setup, seeds=seeds, **STANDARD_MODEL)
     t0 = time.perf_counter()
     results = []
-    cases = standard_cases(setup, seeds=seeds, rolling=0.2, base_glass=0.1, cohesion=3e-3)
+    cases = standard_cases(setup, seeds=seeds, **STANDARD_TRUTH)
     if not args.no_user:
         register_liquid_bridge()
         cases.append(HiddenCase("user liquid bridge", standard_truth(
-            setup, seeds=seeds, lookup={"humidity": {
+            setup, seeds=seeds, friction=STANDARD_TRUTH["friction"], lookup={"humidity": {
                 "humid": {"effects.bench_liquid_bridge.pull_off": 4e-6}, "dry": {}}}),
             "unexplained"))
     order = ["base_friction", "rolling_resistance", "cohesion", "no hidden effect",
@@ -87,6 +93,13 @@ def main(argv=None):
     return 0 if all(r.passed for r in results) else 1
 
 
+def test_setup(test: str, count: int) -> dict:
+    """The virtual test's setup: the standard drum, or the quick funnel pour."""
+    if test == "drum":
+        return {**DRUM_SETUP, "particle_count": count}
+    return {"preset": "quick", "particle_count": count}
+
+
 def sample_main(argv=None):
     """Only write the shipped sample (``--sample-only DIR``)."""
     ap = argparse.ArgumentParser()
@@ -94,7 +107,7 @@ def sample_main(argv=None):
     ap.add_argument("--count", type=int, default=150)
     ap.add_argument("--store", default="out/bench_hidden/runs.sqlite")
     args = ap.parse_args(argv)
-    setup = {"preset": "quick", "particle_count": args.count}
+    setup = test_setup("drum", args.count)
     predict = DemPredictor(store=args.store, workers=2, progress=True)
     write_sample(Path(args.sample_only), predict, setup, (1, 2), 0.5)
     return 0
@@ -141,13 +154,12 @@ def write_sample(out: Path, predict, setup, seeds, noise):
     """The shipped example: its truth (one effect the model lacks) stays here."""
     seeds = seeds[:2]
     truth = standard_truth(setup, seeds=seeds, friction=0.55, lookup={"base_material": {
-        "glass": {"base_friction": 0.12}, "rubber": {}}})
+        "glass": {"base_friction": 0.2}, "rubber": {}}})
     design = standard_design()
     meas = synthesize(predict, truth, design, noise_deg=noise, seed=2026)
     write_csv(out / "design.csv", design)
     write_csv(out / "measurements.csv", meas)
-    write_model(standard_model(setup, seeds=seeds, probes={"cohesion": 1e-3}),
-                out / "model.toml")
+    write_model(standard_model(setup, seeds=seeds, **STANDARD_MODEL), out / "model.toml")
     print(f"wrote {out}/design.csv, measurements.csv, model.toml")
 
 

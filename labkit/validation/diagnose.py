@@ -55,7 +55,14 @@ import pandas as pd
 from scipy import stats
 
 from labkit.errors import InputError
-from labkit.validation.fit import Calibration, Predictor, evaluate
+from labkit.validation.fit import (
+    MAX_WIDEN,
+    Calibration,
+    Predictor,
+    evaluate,
+    shift_detectable,
+    shift_se,
+)
 from labkit.validation.measurements import MeasurementTable
 from labkit.validation.modelfile import Candidate, ModelFile
 
@@ -457,6 +464,12 @@ def measure_signatures(predict: Predictor, model: ModelFile, table: MeasurementT
                        theta: np.ndarray | None = None) -> list[Signature]:
     """Run each candidate switched on at its probe strength.
 
+    A probe whose change of the rows' mean angles is lost in the seed scatter
+    (:func:`labkit.validation.fit.shift_detectable`) is moved twice as far from the
+    candidate's "off" value and run again, at most ``MAX_WIDEN`` times and within its
+    bounds (only when "off" is one number for all rows); ``Signature.probe`` is the probe
+    used.
+
     One batch of ``rows x seeds`` runs per candidate (all labels of a per-column candidate
     at once, as they act on disjoint rows), at the calibrated point or at ``theta`` (for
     example the calibration's start, shared by analyses of different data on one
@@ -471,13 +484,28 @@ def measure_signatures(predict: Predictor, model: ModelFile, table: MeasurementT
         off_runs = evaluate(predict, param, theta, seeds)
     else:
         off_runs = calibration.runs
+    noise_se = float(calibration.model_se[0]) if len(calibration.model_se) else 0.0
     out = []
     for c in (model.candidates if candidates is None else candidates):
-        cfgs = param.configs(theta)
-        for cfg in cfgs:
-            cfg.update(c.enable)
-            cfg[c.param] = c.probe
-        on = np.asarray(predict(cfgs, list(seeds)), float)
+        probe = c.probe
+        for widen in range(MAX_WIDEN + 1):
+            cfgs = param.configs(theta)
+            for cfg in cfgs:
+                cfg.update(c.enable)
+                cfg[c.param] = probe
+            on = np.asarray(predict(cfgs, list(seeds)), float)
+            if isinstance(c.off, str):
+                off_v = np.array([float(cfg[c.off]) for cfg in param.configs(theta)])
+            else:
+                off_v = np.full(len(cfgs), float(c.off))
+            # a probe whose change is lost in the seed scatter gives a random signature:
+            # move it twice as far from "off" (within the bounds) and run again
+            wider = np.clip(off_v + 2.0 * (probe - off_v), c.lower, c.upper)
+            diff = on - off_runs
+            if (widen == MAX_WIDEN or np.ptp(wider) > 0 or float(wider[0]) == probe
+                    or shift_detectable(diff.mean(axis=1), shift_se(diff, noise_se))):
+                break
+            probe = float(wider[0])
         if isinstance(c.off, str):
             base_cfgs = param.configs(theta)
             try:
@@ -488,10 +516,10 @@ def measure_signatures(predict: Predictor, model: ModelFile, table: MeasurementT
                                  field="candidates.off") from None
         else:
             off_i = np.full(len(cfgs), float(c.off))
-        if np.any(off_i == c.probe):
-            raise InputError(f"candidate '{c.name}': probe {c.probe} equals its off value",
+        if np.any(off_i == probe):
+            raise InputError(f"candidate '{c.name}': probe {probe} equals its off value",
                              file=model.source, field="candidates.probe")
-        d = (on - off_runs) / (c.probe - off_i)[:, None]
+        d = (on - off_runs) / (probe - off_i)[:, None]
         mean = d.mean(axis=1)
         se = d.std(axis=1, ddof=1) / math.sqrt(d.shape[1]) if d.shape[1] > 1 else \
             np.zeros_like(mean)
@@ -512,7 +540,7 @@ def measure_signatures(predict: Predictor, model: ModelFile, table: MeasurementT
                 mat[m, k] = mean[m]
                 sem[m, k] = se[m]
         out.append(Signature(name=c.name, param=c.param, off=float(np.mean(off_i)),
-                             probe=c.probe,
+                             probe=probe,
                              levels=levels, matrix=mat, se=sem, separate_by=c.separate_by,
                              lower=c.lower, upper=c.upper))
     return out

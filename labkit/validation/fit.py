@@ -29,7 +29,7 @@ from labkit.validation.measurements import MeasurementTable
 from labkit.validation.modelfile import ModelFile
 
 __all__ = ["Predictor", "Parameterization", "Calibration", "calibrate", "evaluate", "run_predictor",
-           "metrics"]
+           "metrics", "shift_detectable", "shift_se", "DETECT_SE", "MAX_WIDEN"]
 
 Predictor = Callable[[list[dict], Sequence[int]], np.ndarray]
 
@@ -166,6 +166,33 @@ class Calibration:
                 out.setdefault(name, {})[lv] = float(v)
         return out
 
+    def warm_start_values(self) -> dict:
+        """:meth:`start_values` for the next fit (with an effect added): a value the
+        residual left stuck on a bound (:meth:`at_bound`, the symptom of what the model
+        lacked) goes back to where this fit started it; a fit started in that corner sits
+        where the angle no longer follows the parameter."""
+        stuck = self.at_bound()
+        theta = np.where(stuck, self.param.clip(self.param.start), self.theta)
+        out: dict = {}
+        for name, lv, v in zip(self.param.names, self.param.levels, theta, strict=True):
+            if lv is None:
+                out[name] = float(v)
+            else:
+                out.setdefault(name, {})[lv] = float(v)
+        return out
+
+    def at_bound(self) -> np.ndarray:
+        """Boolean per calibrated value: on a bound, with the residual pushing it further
+        out (chi-square would fall beyond the bound: ``J^T W^2 r`` points outward), so it
+        cannot absorb any more of the residual in that direction (an active constraint).
+        """
+        if self.param is None or not len(self.theta):
+            return np.zeros(len(self.theta), bool)
+        g = (self.jacobian / self.sigma_total[:, None] ** 2).T @ self.residual
+        up = np.abs(self.theta - self.param.upper) < 1e-12
+        lo = np.abs(self.theta - self.param.lower) < 1e-12
+        return (up & (g > 0)) | (lo & (g < 0))
+
     def table(self) -> pd.DataFrame:
         """One row per calibrated value with its standard error."""
         return pd.DataFrame({"parameter": list(self.labels), "value": self.theta,
@@ -216,24 +243,91 @@ def evaluate(predict: Predictor, param: Parameterization, theta: np.ndarray, see
     return run_predictor(predict, param.configs(theta, rows), seeds)
 
 
-def _jacobian(predict, param, theta, runs0, seeds):
+#: A finite difference (or a signature's probe) must move the mean angle of its rows by at
+#: least this many standard errors of that shift (RMS over the rows, :func:`shift_se`);
+#: otherwise the step is doubled, at most ``MAX_WIDEN`` times (noisy models: a change
+#: buried in the seed scatter is a random sensitivity).
+DETECT_SE = 3.0
+MAX_WIDEN = 2
+#: Trial points per Levenberg-Marquardt step before the fit stops as converged.
+LM_TRIES = 4
+
+
+def shift_se(diff: np.ndarray, noise_se: float | None = None) -> float | None:
+    """Standard error (deg) of the row mean shifts of ``diff`` (rows x seeds, perturbed
+    minus base runs, same seeds): the seed-to-seed sd of the differences pooled over the
+    rows, over ``sqrt(seeds)`` (common random numbers cancel what they can). With one seed,
+    ``sqrt(2)`` times ``noise_se`` (the standard error of one seed mean), or None.
+
+    >>> round(shift_se(np.array([[1.0, 1.2], [0.5, 0.3]])), 4)   # sd 0.1414 / sqrt(2)
+    0.1
+    """
+    diff = np.asarray(diff, float)
+    if diff.ndim == 2 and diff.shape[1] > 1 and diff.shape[0]:
+        return math.sqrt(float(np.mean(diff.var(axis=1, ddof=1))) / diff.shape[1])
+    return math.sqrt(2.0) * noise_se if noise_se else None
+
+
+def shift_detectable(shift: np.ndarray, se: float | None) -> bool:
+    """Whether row mean shifts ``shift`` (deg) stand out of their noise: RMS at least
+    ``DETECT_SE`` times their standard error ``se`` (None: no estimate, so yes).
+
+    >>> shift_detectable(np.array([0.5, -0.5]), 0.2)       # 0.5 < 3 x 0.2
+    False
+    >>> shift_detectable(np.array([1.0, 0.9]), 0.2)
+    True
+    """
+    if se is None:
+        return True
+    rms = float(np.sqrt(np.mean(np.square(shift)))) if np.size(shift) else 0.0
+    return rms >= DETECT_SE * se
+
+
+def _fd_step(theta, step, lower, upper):
+    """The finite-difference step from ``theta``: ``+step``, else ``-step``, else as far
+    as the bounds leave on the roomier side.
+
+    >>> _fd_step(0.5, 0.1, 0.0, 1.0), _fd_step(0.95, 0.1, 0.0, 1.0), _fd_step(0.3, 0.9, 0.0, 1.0)
+    (0.1, -0.1, 0.7)
+    """
+    if theta + step <= upper:
+        return step
+    if theta - step >= lower:
+        return -step
+    return upper - theta if upper - theta >= theta - lower else lower - theta
+
+
+def _jacobian(predict, param, theta, runs0, seeds, noise_se=None):
+    """Finite-difference sensitivities (rows x parameters) and their seed errors.
+
+    A group's step is doubled (at most ``MAX_WIDEN`` times a call, to at most half the
+    range) while the change it makes is not :func:`shift_detectable`;
+    ``param.step`` keeps the widened step for the following iterations. Returns
+    ``(jac, jse, runs)``.
+    """
     n = len(param.base)
     p = len(param.names)
     jac = np.zeros((n, p))
     jse = np.zeros((n, p))
     count = 0
     for grp in param.groups():
-        t = theta.copy()
-        h = np.empty(len(grp))
-        for k, j in enumerate(grp):
-            hj = param.step[j]
-            if theta[j] + hj > param.upper[j]:
-                hj = -hj
-            h[k] = hj
-            t[j] = theta[j] + hj
         rows = np.flatnonzero(param.masks[grp].any(axis=0))
-        pert = evaluate(predict, param, t, seeds, rows)
-        count += pert.size
+        for widen in range(MAX_WIDEN + 1):
+            t = theta.copy()
+            h = np.empty(len(grp))
+            for k, j in enumerate(grp):
+                h[k] = _fd_step(theta[j], param.step[j], param.lower[j], param.upper[j])
+                t[j] = theta[j] + h[k]
+            pert = evaluate(predict, param, t, seeds, rows)
+            count += pert.size
+            diff = pert - runs0[rows]
+            half = [0.5 * (param.upper[j] - param.lower[j]) for j in grp]
+            room = any(param.step[j] < hf for j, hf in zip(grp, half, strict=True))
+            if (widen == MAX_WIDEN or not room
+                    or shift_detectable(diff.mean(axis=1), shift_se(diff, noise_se))):
+                break
+            for j, hf in zip(grp, half, strict=True):
+                param.step[j] = min(2.0 * param.step[j], hf)
         for k, j in enumerate(grp):
             sel = np.flatnonzero(param.masks[j][rows])
             d = (pert[sel] - runs0[rows[sel]]) / h[k]
@@ -275,13 +369,14 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
     Weights are ``1/sigma_i^2`` with ``sigma_i^2 = s_i^2 + s_model^2/S`` (measurement sd
     ``s_i``, pooled seed sd ``s_model``, ``S`` seeds). The step is Levenberg-Marquardt's,
     ``(J^T W^2 J + lambda diag(J^T W^2 J)) dtheta = J^T W^2 r`` (Marquardt 1963,
-    doi:10.1137/0111030), with ``lambda`` raised tenfold when chi-square rises (at most
-    three tries a step), clipped to the bounds. A trial point where the predictor raises
-    :class:`ComputationError` (no angle) is a rejected step too, retried with ``lambda`` at
-    least 1 (the step at least halved), and listed in the warnings. The covariance is
+    doi:10.1137/0111030), clipped to the bounds; when chi-square rises ``lambda`` becomes
+    ``max(10 lambda, 1)`` (at most ``LM_TRIES`` tries a step). A trial point where the
+    predictor raises :class:`ComputationError` (no angle) is a rejected step too, retried
+    the same way, and listed in the warnings. The covariance is
     ``(J^T W^2 J)^-1`` times ``max(1, chi2/dof)`` (the Birge ratio, so an underfitting model
     widens its intervals). The Jacobian reported is the one of the last step (the parameters
-    moved by less than its tolerance since).
+    moved by less than its tolerance since). A finite-difference step whose change is lost
+    in the seed scatter is doubled first (:func:`shift_detectable`).
     """
     seeds = tuple(model.seeds if seeds is None else seeds)
     param = Parameterization.build(model, table)
@@ -307,7 +402,8 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
     lam = 1e-3
     while p and it < max_iter:
         it += 1
-        jac, jse, cnt = _jacobian(predict, param, theta, runs, seeds)
+        jac, jse, cnt = _jacobian(predict, param, theta, runs, seeds,
+                                  noise_se=float(_model_se(runs, model_sd_deg)[1][0]))
         n_runs += cnt
         jw = jac / sig[:, None]
         rw = (y - runs.mean(axis=1)) / sig
@@ -322,7 +418,7 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
         jtj = js.T @ js
         g = js.T @ rw
         accepted = False
-        for _try in range(3):
+        for _try in range(LM_TRIES):
             a = jtj + lam * np.diag(np.maximum(np.diag(jtj), 1e-12 * max(jtj.max(), 1e-300)))
             step = np.linalg.lstsq(a, g, rcond=1e-12)[0] * param.step
             t_new = param.clip(theta + step)
@@ -344,7 +440,10 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
                 accepted = True
                 lam = max(lam / 10.0, 1e-6)
                 break
-            lam *= 10.0
+            # from lambda >= 1 on, each retry shrinks the step (1/2, 1/11, 1/101 of the
+            # Gauss-Newton step for a diagonal J^T J): tenfold from 1e-3 would retry
+            # three near-identical steps
+            lam = max(lam * 10.0, 1.0)
         if not accepted:
             converged = True
             break

@@ -26,7 +26,7 @@ from labkit.validation.workflow import add_effects, validate
 
 __all__ = ["HiddenCase", "HiddenResult", "run_hidden", "STRENGTH_TOLERANCE",
            "RMSE_FACTOR", "standard_design", "standard_model", "standard_truth",
-           "standard_cases"]
+           "standard_cases", "DRUM_SETUP", "STANDARD_TRUTH", "STANDARD_MODEL"]
 
 #: Fitted strength must be within this fraction of the truth (issue 8).
 STRENGTH_TOLERANCE = 0.30
@@ -63,6 +63,7 @@ class HiddenResult:
     truth_value: object = None
     follows: str | None = None
     noise_floor_deg: float | None = None
+    after_notes: tuple = ()
     failures: tuple = field(default=())
 
     @property
@@ -80,6 +81,8 @@ class HiddenResult:
                   f"{_fmt(self.strength_fitted)} truth {_fmt(self.truth_value)}")
         if self.follows:
             s += f" follows {self.follows}"
+        if self.after_notes and not self.passed:
+            s += " [re-calibration: " + "; ".join(self.after_notes) + "]"
         return s + ("" if self.passed else "  FAILED: " + "; ".join(self.failures))
 
 
@@ -138,7 +141,7 @@ def run_hidden(predict, model: ModelFile, design: pd.DataFrame, case: HiddenCase
         else:
             diag = {str(lv): float(v) for lv, v in zip(cr.levels, cr.strength, strict=True)}
         m2 = add_effects(model, [case.hidden], {case.hidden: diag})
-        m2 = m2.with_start(res.calibration.start_values())
+        m2 = m2.with_start(res.calibration.warm_start_values())
         after = validate(predict, m2, table, seeds=seeds, max_iter=after_iter,
                          run_diagnosis=False)
         p = after.calibration.params
@@ -156,32 +159,63 @@ def run_hidden(predict, model: ModelFile, design: pd.DataFrame, case: HiddenCase
                             f"{100 * STRENGTH_TOLERANCE:.0f} % of {_fmt(case.truth_value)}")
         if rmse1 > RMSE_FACTOR * noise_deg:
             failures.append(f"RMSE after {rmse1:.2f} > {RMSE_FACTOR} x noise {noise_deg}")
+        ac = after.calibration
+        notes = (f"{ac.iterations} step(s), chi2 path "
+                 + " > ".join(f"{x:.1f}" for x in ac.chi2_path),
+                 "fitted " + ", ".join(f"{k}={v:.4g}" for k, v in p.items()), *ac.warnings)
         out.update(rmse_after=rmse1, strength_diagnosed=diag, strength_fitted=fitted,
-                   truth_value=case.truth_value, noise_floor_deg=floor)
+                   truth_value=case.truth_value, noise_floor_deg=floor, after_notes=notes)
     return HiddenResult(**out, failures=tuple(failures))
 
 
 # ---------------------------------------------------------------- the standard DEM check
 #: Conditions of the standard design: a 2^(4-1) fractional factorial (8 tests) in which
 #: shape, base plate, grain size and humidity vary independently (humidity = the product
-#: of the other three factors, so every main effect is orthogonal to the others).
-#: The fine class (No.30-No.50, 0.30-0.60 mm) runs with half the quick preset's time step:
-#: the critical step scales with the smallest member radius.
+#: of the other three factors, so every main effect is orthogonal to the others). The
+#: fine class (No.30-No.50) gets its time step from the engine's cap (0.3 of the critical
+#: step, which scales with the smallest member radius).
 SIEVE_RANGES = {
     "No.16-No.40": {"grading": "uniform"},
-    "No.30-No.50": {"grading": "custom", "gradation": [[0.30, 0.60, 1.0]],
-                    "contact.time_step_s": 5.0e-6},
+    "No.30-No.50": {"grading": "custom", "gradation": [[0.30, 0.60, 1.0]]},
 }
 D50_MM = {"No.16-No.40": 0.8, "No.30-No.50": 0.45}
+#: The two grain shapes of the design: plain disks and two-ball clumps (sphericity 0.80).
+#: Rolling resistance acts far more on the disks, which roll freely, than on the clumps,
+#: whose shape already resists rolling; and a disk costs half a two-ball clump.
+BALLS_PER_CLUMP = (1, 2)
+
+#: The virtual test of the standard check: 150 grains in a rotating drum (the dynamic angle
+#: of repose as the bed's tilt, ``geometry="drum"``) at Fr 0.1, one measured turn after 0.3
+#: of spin-up, soft Hertz contacts (E = 3e5 Pa: the drum has no drop, its grains meet at a
+#: few cm/s, so overlaps stay below a tenth of a radius) and no local damping. Why a drum: a
+#: 150-grain 2D heap's angle scatters by 3-6 deg from seed to seed (its flanks end wherever
+#: the last avalanche stopped; measured on the quick funnel pour), and runs at different
+#: parameters do not stay correlated, so no affordable number of seeds brings the model's
+#: per-row noise below the 0.5 deg of the measurements; the drum's angle is a time average
+#: over many avalanches of one run (seed-to-seed sd 0.25-0.86 deg, 4 seeds of 6 cases;
+#: 0.5-1.5 s a run on one core, disks to two-ball clumps). The angles (about 30-50 deg)
+#: are the drum's dynamic angle, not a heap's (benchmarks/README.md, hidden effects).
+DRUM_SETUP = {"preset": "quick", "geometry": "drum", "particle_count": 150,
+              "drum_froude": 0.1, "drum_turns": 1.0,
+              "contact": {"youngs_modulus_pa": 3.0e5, "time_step_s": 5.0e-5,
+                          "local_damping": 0.0}}
+
+#: The truths of the standard check (``standard_cases`` keywords): grain friction 0.5,
+#: where the drum's angle still follows it (measured: 41.9, 43.0, 44.0 deg at 0.4, 0.5,
+#: 0.7); each hidden effect moves some rows' angles by several degrees.
+STANDARD_TRUTH = {"friction": 0.5, "rolling": 0.2, "base_glass": 0.15, "cohesion": 5e-3}
+#: The base model's friction start and the candidates' probes (``standard_model``).
+STANDARD_MODEL = {"friction_start": 0.4, "probes": {"cohesion": 3e-3}}
 
 
 def standard_design() -> pd.DataFrame:
     """The 8-test design (conditions only)."""
     rows = []
-    for bpc in (2, 4):
+    for bpc in BALLS_PER_CLUMP:
         for mat in ("glass", "rubber"):
             for sieve in ("No.16-No.40", "No.30-No.50"):
-                sign = ((bpc == 4) == (mat == "rubber")) == (sieve == "No.30-No.50")
+                sign = (((bpc == BALLS_PER_CLUMP[1]) == (mat == "rubber"))
+                        == (sieve == "No.30-No.50"))
                 rows.append({"test_id": f"T{len(rows) + 1}", "balls_per_clump": bpc,
                              "base_material": mat, "sieve_range": sieve,
                              "d50_mm": D50_MM[sieve],

@@ -87,7 +87,9 @@ def validate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
     the remaining ``[[candidates]]`` are the diagnosis's candidates. ``signatures_at`` is
     ``"calibrated"`` (signatures measured at the calibrated values) or ``"start"`` (at the
     model file's start values: the same runs for every data set on one design, so a store
-    serves them once).
+    serves them once). A calibrated parameter left on a bound by the residual
+    (:meth:`Calibration.at_bound`) is not projected out in the diagnosis: it cannot absorb
+    any more.
     """
     if signatures_at not in ("calibrated", "start"):
         raise ValueError("signatures_at must be 'calibrated' or 'start'")
@@ -98,7 +100,11 @@ def validate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
     if run_diagnosis:
         at = cal.param.clip(cal.param.start) if signatures_at == "start" else None
         sigs = measure_signatures(predict, model, table, cal, seeds=seeds, theta=at)
-        diag = diagnose(cal.residual, cal.sigma_total, cal.jacobian, sigs, table.conditions())
+        # a parameter stuck on a bound by the residual cannot absorb a signature along its
+        # sensitivity, so it is left out of the projection
+        free = ~cal.at_bound()
+        diag = diagnose(cal.residual, cal.sigma_total, cal.jacobian[:, free], sigs,
+                        table.conditions())
     return Validation(table=table, model=model, calibration=cal,
                       metrics=metrics(table.y, cal.predicted), diagnosis=diag,
                       signatures=tuple(sigs), effects=tuple(model.added))

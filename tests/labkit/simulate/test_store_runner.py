@@ -150,3 +150,27 @@ def test_library_weights_set_each_templates_share_of_the_grains(tmp_path):
     share = np.mean(pour_grains(cfg, 0).template == 0)
     # binomial sd sqrt(0.8 * 0.2 / 2000) = 0.0089: within 4 sd of 0.8
     assert abs(share - 0.8) < 4 * 0.0089
+
+
+def test_drum_geometry_runs_measures_and_round_trips_the_store(tmp_path):
+    # 60 two-ball clumps, soft contacts, a quarter turn measured: about a second a run
+    cfg = ReposeConfig(sand="Sile", friction=0.5, particle_count=60, balls_per_clump=2,
+                       geometry="drum", drum_froude=0.1, drum_turns=0.25,
+                       contact={"youngs_modulus_pa": 3e5, "time_step_s": 5e-5,
+                                "local_damping": 0.0, "restitution": 0.3})
+    png = tmp_path / "drum.png"
+    run = run_repose(cfg, 2, png_path=png)
+    assert png.stat().st_size > 10_000
+    assert 15.0 < run.mean_deg < 60.0 and run.mean_se_deg > 0
+    # the two halves of the samples average to the mean (equal halves: 0.25 turns in
+    # samples of 0.008 turns = 31 samples, split 16 + 15)
+    assert np.isfinite(run.left_deg) and np.isfinite(run.right_deg)
+    assert min(run.left_deg, run.right_deg) <= run.mean_deg <= max(run.left_deg,
+                                                                  run.right_deg)
+    assert run.particles == 60 and run.disks == 120 and run.lost == 0
+    store = tmp_path / "runs.sqlite"
+    (first,) = run_many([cfg], [2], store=store, progress=False, workers=1)
+    (again,) = run_many([cfg], [2], store=store, progress=False, workers=1)
+    assert again.cached and again.mean_deg == first.mean_deg == run.mean_deg
+    with pytest.raises(Exception, match="drum_fill"):
+        ReposeConfig(geometry="drum", drum_fill=0.7)
