@@ -145,7 +145,7 @@ def run(args) -> int:
             "parameters": summ["parameters"], "verdict": summ.get("verdict"),
             "best": summ.get("best"), "message": summ.get("message"),
             "strengths": _strengths(result.diagnosis),
-            "start_values": result.calibration.start_values(),
+            "start_values": result.calibration.warm_start_values(),
             "runs": result.calibration.n_runs}
     steps = record_step(out, step, th)
     extra = {"measurements": args.measurements, "model": args.model}
