@@ -101,3 +101,86 @@ def test_step_into_a_region_without_an_angle_is_rejected_and_retried():
     cal = calibrate(predict, m, t, max_iter=10)
     assert cal.theta[0] == pytest.approx(0.16, abs=1e-3)
     assert any("rejected: no pile" in w for w in cal.warnings)
+
+
+def noisy_predict(configs, seeds):
+    # angle = 20 + 10 mu plus a scatter of sd 1 deg that changes with mu (no common random
+    # numbers): a finite difference of 0.01 in mu (0.1 deg) is lost in it
+    out = []
+    for c in configs:
+        row = []
+        for s in seeds:
+            rng = np.random.default_rng([int(s), int(round(c["friction"] * 1e6))])
+            row.append(20 + 10 * c["friction"] + rng.standard_normal())
+        out.append(row)
+    return np.array(out)
+
+
+def test_a_step_lost_in_the_scatter_is_widened():
+    from labkit.validation.fit import DETECT_SE, MAX_WIDEN, _jacobian
+
+    m = ModelFile.from_dict({**MODEL, "seeds": [1, 2, 3, 4],
+                             "calibrate": [{"name": "friction", "start": 0.5, "step": 0.01,
+                                            "lower": 0.0, "upper": 2.0}]})
+    t = table(0.5)
+    param = Parameterization.build(m, t)
+    theta = param.start.copy()
+    from labkit.validation.fit import evaluate
+
+    runs0 = evaluate(noisy_predict, param, theta, (1, 2, 3, 4))
+    _jacobian(noisy_predict, param, theta, runs0, (1, 2, 3, 4))
+    # shift 10 h deg against se ~ sqrt(2) / sqrt(4) = 0.71 deg: h = 0.01 (0.1 deg) and
+    # 0.02 fail 3 se; each failure doubles the step, at most MAX_WIDEN times
+    assert MAX_WIDEN == 2 and DETECT_SE == 3.0
+    assert param.step[0] == pytest.approx(0.04)
+
+
+def test_exact_model_keeps_its_step():
+    from labkit.validation.fit import _jacobian, evaluate
+
+    m = ModelFile.from_dict({**MODEL, "seeds": [0, 1]})
+    param = Parameterization.build(m, table(0.5))
+    runs0 = evaluate(linear_predict, param, param.start, (0, 1))
+    jac, _, _ = _jacobian(linear_predict, param, param.start.copy(), runs0, (0, 1))
+    # no seed scatter: the shift's se is 0, any change is detectable
+    assert param.step[0] == 0.05 and jac[:, 0] == pytest.approx(np.full(6, 10.0))
+
+
+def test_a_parameter_stuck_on_its_bound_is_flagged_and_restarted():
+    m = ModelFile.from_dict({**MODEL, "calibrate": [{"name": "friction", "start": 0.3,
+                                                      "step": 0.05, "lower": 0.0,
+                                                      "upper": 0.6}]})
+    cal = calibrate(linear_predict, m, table(0.9))      # the data want mu = 0.9 > 0.6
+    assert cal.theta[0] == pytest.approx(0.6)
+    assert cal.at_bound().tolist() == [True]
+    assert cal.warm_start_values() == {"friction": 0.3}
+    assert cal.start_values() == {"friction": pytest.approx(0.6)}
+    inside = calibrate(linear_predict, m, table(0.4))
+    assert inside.at_bound().tolist() == [False]
+    assert inside.warm_start_values() == {"friction": pytest.approx(0.4, abs=1e-6)}
+
+
+def test_a_probe_lost_in_the_scatter_is_moved_further_from_off():
+    from labkit.validation.diagnose import measure_signatures
+
+    def predict(configs, seeds):
+        # 20 + 10 mu + 30 k, with a scatter of sd 1 deg drawn anew for every (mu, k)
+        out = []
+        for c in configs:
+            k = c.get("effects.x.k", 0.0)
+            key = [int(round(c["friction"] * 1e6)), int(round(k * 1e6))]
+            out.append([20 + 10 * c["friction"] + 30 * k
+                        + np.random.default_rng([int(s), *key]).standard_normal()
+                        for s in seeds])
+        return np.array(out)
+
+    m = ModelFile.from_dict({**MODEL, "seeds": [1, 2, 3, 4], "candidates": [
+        {"name": "x", "param": "effects.x.k", "off": 0.0, "probe": 0.01, "lower": 0.0,
+         "upper": 1.0}]})
+    t = table(0.5)
+    cal = calibrate(predict, m, t, max_iter=1)
+    (sig,) = measure_signatures(predict, m, t, cal)
+    # 30 x 0.01 = 0.3 deg, then 0.6 deg, against 3 x 0.71 deg: doubled twice, to 0.04
+    assert sig.probe == pytest.approx(0.04)
+    # the signature is still per unit of strength: 30 deg per unit, within its scatter
+    assert float(np.mean(sig.matrix)) == pytest.approx(30.0, abs=3 * 0.71 / 0.04)

@@ -166,3 +166,29 @@ def test_signatures_at_start_reuse_the_start_runs():
     # first call: the start values; the last three: one batch per candidate
     assert calls[-3:] == [16, 16, 16]
     assert res.diagnosis.best == "cohesion"
+
+
+def test_an_effect_along_a_parameter_stuck_on_its_bound_is_still_seen():
+    from labkit.validation.workflow import validate
+
+    # angle = 20 + 10 mu + 20 k on every row: k's signature is parallel to friction's
+    # sensitivity, which could absorb it, but friction is capped at 0.6 and the data
+    # (mu 0.6, k 0.2: 4 deg more) push it there
+    def predict(configs, seeds):
+        return np.array([[20 + 10 * c["friction"] + 20 * c.get("effects.k.k", 0.0)
+                          for _ in seeds] for c in configs])
+
+    frame = pd.DataFrame({"test_id": [f"T{i}" for i in range(6)],
+                          "drop_height_mm": [100, 200, 300] * 2,
+                          "repose_deg": np.full(6, 20 + 10 * 0.6 + 20 * 0.2)})
+    table = MeasurementTable.from_frame(frame)
+    model = ModelFile.from_dict({
+        "seeds": [0], "calibrate": [{"name": "friction", "start": 0.3, "step": 0.05,
+                                     "lower": 0.0, "upper": 0.6}],
+        "candidates": [{"name": "k", "param": "effects.k.k", "off": 0.0, "probe": 0.1,
+                        "lower": 0.0, "upper": 1.0}]})
+    res = validate(predict, model, table)
+    assert res.calibration.at_bound().tolist() == [True]
+    assert res.diagnosis.best == "k"
+    # the whole 4 deg residual over 20 deg per unit
+    assert float(res.diagnosis.result("k").strength[0]) == pytest.approx(0.2, abs=1e-6)
