@@ -42,6 +42,8 @@ def main(argv=None):
                          "funnel pour")
     ap.add_argument("--seeds", default="1", help="DEM seeds per row (comma list)")
     ap.add_argument("--count", type=int, default=150, help="grains per test")
+    ap.add_argument("--cases", default=None,
+                    help="only these cases (comma list of names, e.g. cohesion)")
     ap.add_argument("--no-user", action="store_true",
                     help="skip the case of an effect outside the candidates")
     ap.add_argument("--noise", type=float, default=0.5, help="measurement noise, deg")
@@ -68,6 +70,9 @@ def main(argv=None):
     order = ["base_friction", "rolling_resistance", "cohesion", "no hidden effect",
              "user liquid bridge"]
     cases.sort(key=lambda c: order.index(c.name) if c.name in order else len(order))
+    if args.cases:
+        keep = set(args.cases.split(","))
+        cases = [c for c in cases if c.name in keep]
     in_process = DemPredictor(store=args.store, workers=1, progress=False)
     for case in cases:
         t = time.perf_counter()

@@ -40,7 +40,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dem.scenarios.funnel import ContactSpec, GrainSet, _shelf_fill, template_bounding_radius
+from dem.scenarios.funnel import (
+    ContactSpec,
+    GrainSet,
+    _shelf_fill,
+    add_grains,
+    bounding_radii,
+    cap_time_step,
+)
 
 __all__ = ["DrumGeometry", "DrumResult", "rotating_drum", "drum_radius", "bed_tilt",
            "drum_surface_angle"]
@@ -206,7 +213,6 @@ def rotating_drum(grains: GrainSet, *, friction: float, wall_friction: float,
     t_wall = time.perf_counter()
     rng = np.random.default_rng(seed)
     radius = np.asarray(grains.radius, dtype=float)
-    tmpl = np.asarray(grains.template, dtype=np.int64)
     n = radius.size
     log = []
     sim = contact.simulation(radius, inertia=inertia, threads=threads, seed=seed, skin=skin,
@@ -220,11 +226,7 @@ def rotating_drum(grains: GrainSet, *, friction: float, wall_friction: float,
     for name, params in (effects or {}).items():
         sim.add_effect(name, **dict(params))
 
-    bound = radius.copy()
-    scale = math.sqrt(math.pi) * radius       # unit-area template -> area pi r^2
-    if len(grains.templates):
-        brad = np.array([template_bounding_radius(t) for t in grains.templates])
-        bound = np.where(tmpl >= 0, brad[np.clip(tmpl, 0, None)] * scale, radius)
+    bound, scale = bounding_radii(grains)
     R = geometry.radius or drum_radius(float(np.sum(np.pi * radius**2)),
                                        geometry.fill_fraction)
     half = geometry.segments // 2
@@ -240,19 +242,8 @@ def rotating_drum(grains: GrainSet, *, friction: float, wall_friction: float,
     chimney_top = float((pts[:, 1] + bound).max()) + 2.0 * bmax
     chimney = [sim.add_wall((s * R, 0.0), (s * R, max(chimney_top, gap)), material=wall)
                for s in (-1.0, 1.0)]
-    ball = tmpl < 0
-    if ball.any():
-        sim.add_balls(pts[ball, 0], pts[ball, 1], radius[ball], material=sand)
-    if (~ball).any():
-        angle = rng.uniform(0.0, 2.0 * math.pi, int((~ball).sum()))
-        sim.add_clumps([np.asarray(t, dtype=float) for t in grains.templates], tmpl[~ball],
-                       pts[~ball, 0], pts[~ball, 1], angle=angle, scale=scale[~ball],
-                       material=sand)
-    crit = sim.critical_time_step()
-    if contact.dt and contact.dt > dt_fraction * crit:
-        sim.set_dt(dt_fraction * crit)
-        log.append(f"time step {contact.dt:.3g} s capped at {dt_fraction} x critical "
-                   f"{crit:.3g} s")
+    add_grains(sim, grains, pts, scale, rng, sand)
+    cap_time_step(sim, contact, dt_fraction, log)
     # fill: the rows fall into the lower half and settle (at least fill_time, then until
     # the kinetic energy is below 1 % of the potential energy released)
     pe0 = sim.potential_energy()

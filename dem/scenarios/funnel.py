@@ -220,6 +220,46 @@ def _shelf_fill(geom: FunnelGeometry, bound: np.ndarray, rng, y_start: float,
     return pts
 
 
+def bounding_radii(grains: GrainSet) -> tuple[np.ndarray, np.ndarray]:
+    """(bounding radius, template scale) per grain, m: a clump's circle about its origin
+    that holds all its disks, and the factor that gives its unit-area template the area
+    ``pi r^2``; a plain ball's own radius (and the same factor, unused)."""
+    radius = np.asarray(grains.radius, dtype=float)
+    tmpl = np.asarray(grains.template, dtype=np.int64)
+    scale = math.sqrt(math.pi) * radius
+    bound = radius.copy()
+    if len(grains.templates):
+        brad = np.array([template_bounding_radius(t) for t in grains.templates])
+        bound = np.where(tmpl >= 0, brad[np.clip(tmpl, 0, None)] * scale, radius)
+    return bound, scale
+
+
+def add_grains(sim, grains: GrainSet, pts: np.ndarray, scale: np.ndarray, rng,
+               material: int) -> None:
+    """Add ``grains`` at centres ``pts`` (m): balls as they are, clumps at random
+    orientations (one draw of ``rng`` per clump, in grain order)."""
+    radius = np.asarray(grains.radius, dtype=float)
+    tmpl = np.asarray(grains.template, dtype=np.int64)
+    ball = tmpl < 0
+    if ball.any():
+        sim.add_balls(pts[ball, 0], pts[ball, 1], radius[ball], material=material)
+    if (~ball).any():
+        angle = rng.uniform(0.0, 2.0 * math.pi, int((~ball).sum()))
+        sim.add_clumps([np.asarray(t, dtype=float) for t in grains.templates], tmpl[~ball],
+                       pts[~ball, 0], pts[~ball, 1], angle=angle, scale=scale[~ball],
+                       material=material)
+
+
+def cap_time_step(sim, contact: ContactSpec, dt_fraction: float, log: list) -> None:
+    """Cap a fixed ``contact.dt`` at ``dt_fraction`` of the engine's critical step (fine
+    gradations, small clump members), logging it, so one preset serves every sample."""
+    crit = sim.critical_time_step()
+    if contact.dt and contact.dt > dt_fraction * crit:
+        sim.set_dt(dt_fraction * crit)
+        log.append(f"time step {contact.dt:.3g} s capped at {dt_fraction} x critical "
+                   f"{crit:.3g} s")
+
+
 def _energy_released(sim, pe0):
     return pe0 - sim.potential_energy()
 
@@ -276,7 +316,6 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
     t_wall = time.perf_counter()
     rng = np.random.default_rng(seed)
     radius = np.asarray(grains.radius, dtype=float)
-    tmpl = np.asarray(grains.template, dtype=np.int64)
     n = radius.size
     log = []
 
@@ -299,17 +338,13 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
     sim.add_wall((-L, 0.0), (L, 0.0), material=plate)
     _add_troughs(sim, L, g.tray_depth, plate)
 
-    bound = np.where(tmpl >= 0, 0.0, radius)
-    scale = math.sqrt(math.pi) * radius       # unit-area template -> area pi r^2
-    if len(grains.templates):
-        brad = np.array([template_bounding_radius(t) for t in grains.templates])
-        bound = np.where(tmpl >= 0, brad[np.clip(tmpl, 0, None)] * scale, radius)
+    bound, scale = bounding_radii(grains)
     spacing = 2.0 * float(bound.max()) * 1.02
     gap = 0.05 * float(np.median(bound))
     # a tap shakes the funnel by about one median grain radius, whatever the grain size
     tap_v = tap_speed if tap_speed is not None else float(np.median(bound)) / tap_duration
     pts = _shelf_fill(g, bound, rng, g.drop_height, gap)
-    px, py = pts[:, 0], pts[:, 1]
+    py = pts[:, 1]
     top_fill = float((py + bound).max()) + spacing
     y_top = g.drop_height + g.height
     hopper_top = max(y_top, top_fill) + spacing
@@ -324,24 +359,14 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
     gate = sim.add_wall((-0.5 * g.tip_diameter - spacing, g.drop_height),
                         (0.5 * g.tip_diameter + spacing, g.drop_height), material=funnel)
 
-    ball = tmpl < 0
-    if ball.any():
-        sim.add_balls(px[ball], py[ball], radius[ball], material=sand)
-    if (~ball).any():
-        angle = rng.uniform(0.0, 2.0 * math.pi, int((~ball).sum()))
-        sim.add_clumps([np.asarray(t, dtype=float) for t in grains.templates], tmpl[~ball],
-                       px[~ball], py[~ball], angle=angle, scale=scale[~ball], material=sand)
+    add_grains(sim, grains, pts, scale, rng, sand)
 
     def steps_for(t):
         return max(1, int(round(t / sim.dt)))
 
     # a fixed step is capped at dt_fraction of the critical one (fine gradations, small
     # clump members), so one preset serves every sample
-    crit = sim.critical_time_step()
-    if contact.dt and contact.dt > dt_fraction * crit:
-        sim.set_dt(dt_fraction * crit)
-        log.append(f"time step {contact.dt:.3g} s capped at {dt_fraction} x critical "
-                   f"{crit:.3g} s")
+    cap_time_step(sim, contact, dt_fraction, log)
     # -- fill: grains settle on the gate
     sim.run(steps=1)
     dt = sim.dt
