@@ -47,6 +47,7 @@ from dem.scenarios.funnel import (
     add_grains,
     bounding_radii,
     cap_time_step,
+    grain_simulation,
 )
 
 __all__ = ["DrumGeometry", "DrumResult", "rotating_drum", "drum_radius", "bed_tilt",
@@ -215,16 +216,9 @@ def rotating_drum(grains: GrainSet, *, friction: float, wall_friction: float,
     radius = np.asarray(grains.radius, dtype=float)
     n = radius.size
     log = []
-    sim = contact.simulation(radius, inertia=inertia, threads=threads, seed=seed, skin=skin,
-                             max_overlap=max_overlap)
-    mat_kw = contact.material_kwargs()
-    sand = sim.add_material("sand", density=grains.density, **mat_kw)
-    wall = sim.add_material("drum", density=grains.density, **mat_kw)
-    e = contact.restitution
-    sim.set_pair(sand, sand, friction=friction, restitution=e)
-    sim.set_pair(sand, wall, friction=wall_friction, restitution=e)
-    for name, params in (effects or {}).items():
-        sim.add_effect(name, **dict(params))
+    sim, sand, (wall,) = grain_simulation(
+        grains, contact, friction, {"drum": wall_friction}, effects, inertia=inertia,
+        threads=threads, seed=seed, skin=skin, max_overlap=max_overlap)
 
     bound, scale = bounding_radii(grains)
     R = geometry.radius or drum_radius(float(np.sum(np.pi * radius**2)),

@@ -220,6 +220,28 @@ def _shelf_fill(geom: FunnelGeometry, bound: np.ndarray, rng, y_start: float,
     return pts
 
 
+def grain_simulation(grains: GrainSet, contact: ContactSpec, friction: float,
+                     surfaces: dict, effects: dict | None, **sim_kw):
+    """A simulation for ``grains`` with a "sand" material and one material per surface.
+
+    ``surfaces`` maps each surface material's name to its grain-surface friction (in
+    order); grain-grain friction is ``friction``, every pair has ``contact.restitution``;
+    ``effects`` are switched on by name. ``sim_kw`` go to :meth:`ContactSpec.simulation`.
+    Returns ``(sim, sand, [surface material ids])``.
+    """
+    sim = contact.simulation(np.asarray(grains.radius, dtype=float), **sim_kw)
+    mat_kw = contact.material_kwargs()
+    sand = sim.add_material("sand", density=grains.density, **mat_kw)
+    ids = [sim.add_material(name, density=grains.density, **mat_kw) for name in surfaces]
+    e = contact.restitution
+    sim.set_pair(sand, sand, friction=friction, restitution=e)
+    for mat, mu in zip(ids, surfaces.values(), strict=True):
+        sim.set_pair(sand, mat, friction=mu, restitution=e)
+    for name, params in (effects or {}).items():
+        sim.add_effect(name, **dict(params))
+    return sim, sand, ids
+
+
 def bounding_radii(grains: GrainSet) -> tuple[np.ndarray, np.ndarray]:
     """(bounding radius, template scale) per grain, m: a clump's circle about its origin
     that holds all its disks, and the factor that gives its unit-area template the area
@@ -319,18 +341,10 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
     n = radius.size
     log = []
 
-    sim = contact.simulation(radius, inertia=inertia, threads=threads, seed=seed, skin=skin,
-                             max_overlap=max_overlap)
-    mat_kw = contact.material_kwargs()
-    sand = sim.add_material("sand", density=grains.density, **mat_kw)
-    plate = sim.add_material("plate", density=grains.density, **mat_kw)
-    funnel = sim.add_material("funnel", density=grains.density, **mat_kw)
-    e = contact.restitution
-    sim.set_pair(sand, sand, friction=friction, restitution=e)
-    sim.set_pair(sand, plate, friction=base_friction, restitution=e)
-    sim.set_pair(sand, funnel, friction=wall_friction, restitution=e)
-    for name, params in (effects or {}).items():
-        sim.add_effect(name, **dict(params))
+    sim, sand, (plate, funnel) = grain_simulation(
+        grains, contact, friction, {"plate": base_friction, "funnel": wall_friction},
+        effects, inertia=inertia, threads=threads, seed=seed, skin=skin,
+        max_overlap=max_overlap)
 
     # -- walls: plate, catch tray, funnel (with hopper extension), gate
     g = geometry
