@@ -289,10 +289,7 @@ def run_repose(config: ReposeConfig, seed: int = 0, *, keep_arrays: bool = True,
         warnings.append(f"{pour.left_in_funnel} grain(s) left in the funnel (jammed)")
     if pour.funnel_lifted:
         warnings.append(f"funnel lifted away after {pour.taps} taps could not clear an arch")
-    if pour.peak_overlap > PEAK_OVERLAP_WARN:
-        warnings.append(f"contacts soft for this sample: a grain was squeezed by "
-                        f"{pour.peak_overlap:.2f} of its radius (above {PEAK_OVERLAP_WARN}); "
-                        "raise contact.youngs_modulus_pa")
+    warnings += _overlap_warning(pour.peak_overlap)
     sel = pour.on_plate
     angles = dict(mean_deg=math.nan, left_deg=math.nan, right_deg=math.nan,
                   mean_se_deg=math.nan, height_mm=math.nan, base_width_mm=math.nan)
@@ -338,6 +335,15 @@ def run_repose(config: ReposeConfig, seed: int = 0, *, keep_arrays: bool = True,
         on_plate=pour.on_plate if keep else None)
 
 
+def _overlap_warning(peak: float) -> list[str]:
+    """The warning of a run whose largest contact overlap (fraction of the smaller radius)
+    is above :data:`PEAK_OVERLAP_WARN`, or none."""
+    if peak > PEAK_OVERLAP_WARN:
+        return [f"contacts soft for this sample: a grain was squeezed by {peak:.2f} of its "
+                f"radius (above {PEAK_OVERLAP_WARN}); raise contact.youngs_modulus_pa"]
+    return []
+
+
 def _drum_run(config, cfg, seed, grains, spec, effects, *, keep_arrays, png_path, threads):
     """:func:`run_repose` for ``geometry="drum"``: the drum's mean bed tilt (dynamic angle).
 
@@ -356,13 +362,9 @@ def _drum_run(config, cfg, seed, grains, spec, effects, *, keep_arrays, png_path
     except Exception as exc:  # the engine's InstabilityError, a fill that does not fit
         raise ComputationError(f"{cfg.label()} seed {seed}: {type(exc).__name__}: {exc}") \
             from exc
-    warnings = []
-    if res.peak_overlap > PEAK_OVERLAP_WARN:
-        warnings.append(f"contacts soft for this sample: a grain was squeezed by "
-                        f"{res.peak_overlap:.2f} of its radius (above {PEAK_OVERLAP_WARN}); "
-                        "raise contact.youngs_modulus_pa")
+    warnings = _overlap_warning(res.peak_overlap)
     if not math.isfinite(res.mean_deg):
-        warnings.append("no angle: the free surface had fewer than 3 envelope points")
+        warnings.append("no angle: no sample of the bed gave a finite tilt")
     halves = np.array_split(res.angles_deg, 2)
     if png_path is not None:
         from labkit.repose.figures import plot_drum_run
