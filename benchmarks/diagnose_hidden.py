@@ -1,7 +1,7 @@
 """Hidden-effect benchmark: for each hidden effect of the standard 8-test design, the
 diagnosis's ranking, the fitted strength against the truth and the RMSE before/after.
 
-Run:  python benchmarks/diagnose_hidden.py [--test drum|funnel] [--seeds 1] [--store PATH]
+Run:  python benchmarks/diagnose_hidden.py [--test drum|funnel] [--seeds 1,2] [--store PATH]
       [--write-sample samples/hidden]
       python benchmarks/diagnose_hidden.py --sample-only samples/hidden
 
@@ -21,6 +21,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from labkit.fileio import write_csv  # noqa: E402
 from labkit.validation.engine import DemPredictor  # noqa: E402
 from labkit.validation.hidden import (  # noqa: E402
+    CASE_SEEDS,
     DRUM_SETUP,
     STANDARD_MODEL,
     STANDARD_TRUTH,
@@ -40,7 +41,9 @@ def main(argv=None):
     ap.add_argument("--test", choices=["drum", "funnel"], default="drum",
                     help="virtual test: the standard drum (hidden.DRUM_SETUP) or the quick "
                          "funnel pour")
-    ap.add_argument("--seeds", default="1", help="DEM seeds per row (comma list)")
+    ap.add_argument("--seeds", default=None,
+                    help="DEM seeds per row for every case (comma list; default 1,2 and "
+                         "hidden.CASE_SEEDS, as the CI test)")
     ap.add_argument("--count", type=int, default=150, help="grains per test")
     ap.add_argument("--cases", default=None,
                     help="only these cases (comma list of names, e.g. cohesion)")
@@ -54,13 +57,14 @@ def main(argv=None):
     ap.add_argument("--write-sample", default=None, metavar="DIR",
                     help="also write the shipped hidden-effect sample into DIR")
     args = ap.parse_args(argv)
-    seeds = tuple(int(s) for s in args.seeds.split(","))
+    seeds = (1, 2) if args.seeds is None else tuple(int(s) for s in args.seeds.split(","))
+    case_seeds = CASE_SEEDS if args.seeds is None else None
     setup = test_setup(args.test, args.count)
     predict = DemPredictor(store=args.store, workers=args.workers, progress=True)
     model = standard_model(setup, seeds=seeds, **STANDARD_MODEL)
     t0 = time.perf_counter()
     results = []
-    cases = standard_cases(setup, seeds=seeds, **STANDARD_TRUTH)
+    cases = standard_cases(setup, seeds=seeds, case_seeds=case_seeds, **STANDARD_TRUTH)
     if not args.no_user:
         register_liquid_bridge()
         cases.append(HiddenCase("user liquid bridge", standard_truth(
@@ -89,7 +93,8 @@ def main(argv=None):
         after = "-" if r.rmse_after is None else f"{r.rmse_after:.2f}"
         print(f"{r.case:<22s} {r.verdict:<18s} {r.ranking[0]:<20s} {st:<28s}"
               f" {r.rmse_before:11.2f} {after:>6s}  {'ok' if r.passed else 'FAIL'}")
-    print(f"\nnoise {args.noise} deg; seeds {seeds}; {args.count} grains; "
+    per = "".join(f", {k} {v}" for k, v in (case_seeds or {}).items())
+    print(f"\nnoise {args.noise} deg; seeds {seeds}{per}; {args.count} grains; "
           f"runs new {predict.runs_new}, reused {predict.runs_cached}; "
           f"wall {time.perf_counter() - t0:.0f} s")
     print("rerun: python benchmarks/diagnose_hidden.py " + " ".join(argv or sys.argv[1:]))

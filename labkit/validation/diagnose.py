@@ -19,6 +19,11 @@ candidate (``k`` strength values):
 * strength: ``beta = argmin ||r_perp - A beta||`` (least squares), covariance
   ``(A^T A)^-1 max(1, chi2_c/dof)``; interval ``beta +- t(0.975, dof) se``;
 * explained fraction ``1 - chi2_c / ||r_perp||^2`` with ``chi2_c = ||r_perp - A beta||^2``;
+* whether what is left is noise: the p-value of the residual left after the candidate,
+  ``sigma (r_perp - A beta)``, against the rows' variance plus the seed noise of the fitted
+  contribution, ``sigma_i^2 + sum_k beta_k^2 se_ik^2`` (the signature's standard error
+  ``se`` propagated; a signature measured with few seeds on a scattering test would
+  otherwise leave its own noise in the "unexplained" residual);
 * ``delta-BIC = chi2_c - chi2_0 + k ln n`` (Schwarz 1978), chi2 in noise units, so a
   candidate must buy more than ``ln n`` per parameter to rank; below
   :data:`DELTA_BIC_STRONG` the evidence is "strong" (Kass & Raftery 1995);
@@ -349,7 +354,13 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
         explained = 1.0 - chi2_c / rp2 if rp2 > 0 else 0.0
         kk = int(used.sum())
         dbic = chi2_c - chi2_0 + kk * math.log(n)
-        p_after = float(stats.chi2.sf(chi2_c, max(dof_c, 1)))
+        # the fitted contribution A beta carries the signature's seed noise (beta x se):
+        # the residual it leaves is tested against that and the rows' uncertainty
+        se_sig = np.asarray(s.se, float).reshape(n, -1)
+        left = (r_perp - a @ beta) * sig
+        var_c = sig**2 + (se_sig**2) @ (beta**2)
+        chi2_noise = float(np.sum(left**2 / var_c))
+        p_after = float(stats.chi2.sf(chi2_noise, max(dof_c, 1)))
         strength = s.off + beta
         lo_i, hi_i = strength - tq * se, strength + tq * se
         plausible = bool(np.all((hi_i >= s.lower) & (lo_i <= s.upper)))

@@ -26,7 +26,7 @@ from labkit.validation.workflow import add_effects, validate
 
 __all__ = ["HiddenCase", "HiddenResult", "run_hidden", "STRENGTH_TOLERANCE",
            "RMSE_FACTOR", "standard_design", "standard_model", "standard_truth",
-           "standard_cases", "DRUM_SETUP", "STANDARD_TRUTH", "STANDARD_MODEL"]
+           "standard_cases", "CASE_SEEDS", "DRUM_SETUP", "STANDARD_TRUTH", "STANDARD_MODEL"]
 
 #: Fitted strength must be within this fraction of the truth (issue 8).
 STRENGTH_TOLERANCE = 0.30
@@ -38,12 +38,14 @@ RMSE_FACTOR = 1.5
 class HiddenCase:
     """One truth: ``hidden`` is the candidate it should be diagnosed as (None: no
     effect; ``"unexplained"``: an effect outside the candidates), ``truth_value`` the
-    value of that candidate's parameter in the truth (a number, or label -> number)."""
+    value of that candidate's parameter in the truth (a number, or label -> number);
+    ``seeds`` the DEM seeds a row for the truth and the model (None: the model's)."""
 
     name: str
     truth: ModelFile
     hidden: str | None
     truth_value: float | dict | None = None
+    seeds: tuple | None = None
 
 
 @dataclass(frozen=True)
@@ -81,6 +83,8 @@ class HiddenResult:
                   f"{_fmt(self.strength_fitted)} truth {_fmt(self.truth_value)}")
         if self.follows:
             s += f" follows {self.follows}"
+        if not self.passed:
+            s += f" [diagnosis: {self.message}]"
         if self.after_notes and not self.passed:
             s += " [re-calibration: " + "; ".join(self.after_notes) + "]"
         return s + ("" if self.passed else "  FAILED: " + "; ".join(self.failures))
@@ -107,8 +111,11 @@ def run_hidden(predict, model: ModelFile, design: pd.DataFrame, case: HiddenCase
     ``base_iter`` Gauss-Newton steps for the base model (its sensitivities at the start
     values are shared between cases); ``after_iter`` for the model with the effect.
     ``truth_predict`` runs the truth (default ``predict``; e.g. an in-process DEM for an
-    effect registered only in this process).
+    effect registered only in this process). ``seeds`` (default: the case's, else the
+    model's) are used for the truth and the model alike.
     """
+    if seeds is None and case.seeds is not None:
+        seeds = tuple(case.seeds)
     meas = synthesize(truth_predict or predict, case.truth, design, noise_deg=noise_deg,
                       seed=noise_seed, seeds=seeds)
     table = MeasurementTable.from_frame(meas, source=f"<synth {case.name}>")
@@ -204,6 +211,13 @@ DRUM_SETUP = {"preset": "quick", "geometry": "drum", "particle_count": 150,
 #: where the drum's angle still follows it (measured: 41.9, 43.0, 44.0 deg at 0.4, 0.5,
 #: 0.7); each hidden effect moves some rows' angles by several degrees.
 STANDARD_TRUTH = {"friction": 0.5, "rolling": 0.2, "base_glass": 0.15, "cohesion": 5e-3}
+#: Seeds a row of the cases that need more than the standard two (``standard_cases``'s
+#: ``case_seeds``). A cohesive bed moves in clusters: its seed-to-seed sd, pooled over the
+#: 8 rows, was 0.79 deg against 0.58 deg for the base model (4 seeds). With 2 seeds the
+#: re-calibration ended at friction 0.480, surface energy 0.00549 (truth 0.5, 0.005) with an
+#: RMSE of 1.07 deg, all but the criterion's 0.75 being the model's seed noise; with 4 it
+#: ended at 0.512, 0.00500 with 0.53 deg (benchmarks/README.md, hidden effects).
+CASE_SEEDS = {"cohesion": (1, 2, 3, 4)}
 #: The base model's friction start and the candidates' probes (``standard_model``).
 STANDARD_MODEL = {"friction_start": 0.4, "probes": {"cohesion": 3e-3}}
 
@@ -260,18 +274,27 @@ def standard_truth(setup: dict, *, friction=0.6, seeds=(1, 2), effects=None,
 
 
 def standard_cases(setup: dict, *, seeds=(1, 2), friction=0.6, rolling=0.2,
-                   base_glass=0.1, cohesion=1e-3) -> list[HiddenCase]:
-    """No effect, rolling resistance, base-plate friction (glass plate), cohesion."""
-    def t(**kw):
-        return standard_truth(setup, friction=friction, seeds=seeds, **kw)
+                   base_glass=0.1, cohesion=1e-3,
+                   case_seeds: dict | None = None) -> list[HiddenCase]:
+    """No effect, rolling resistance, base-plate friction (glass plate), cohesion.
+
+    ``case_seeds`` maps a case's name to its own seeds (for example
+    :data:`CASE_SEEDS`); the other cases run ``seeds``.
+    """
+    per = dict(case_seeds or {})
+
+    def case(name, hidden, value=None, **kw):
+        sd = tuple(per.get(name, seeds))
+        truth = standard_truth(setup, friction=friction, seeds=sd, **kw)
+        return HiddenCase(name, truth, hidden, value, seeds=sd if name in per else None)
 
     return [
-        HiddenCase("no hidden effect", t(), None),
-        HiddenCase("rolling_resistance", t(effects={"rolling_resistance": {"mu_r": rolling}}),
-                   "rolling_resistance", rolling),
-        HiddenCase("base_friction", t(lookup={"base_material": {
-            "glass": {"base_friction": base_glass}, "rubber": {}}}),
-            "base_friction", {"glass": base_glass}),
-        HiddenCase("cohesion", t(effects={"cohesion": {"surface_energy": cohesion}}),
-                   "cohesion", cohesion),
+        case("no hidden effect", None),
+        case("rolling_resistance", "rolling_resistance", rolling,
+             effects={"rolling_resistance": {"mu_r": rolling}}),
+        case("base_friction", "base_friction", {"glass": base_glass},
+             lookup={"base_material": {"glass": {"base_friction": base_glass},
+                                       "rubber": {}}}),
+        case("cohesion", "cohesion", cohesion,
+             effects={"cohesion": {"surface_energy": cohesion}}),
     ]

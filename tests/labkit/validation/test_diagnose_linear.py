@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
+from scipy import stats
 
 from labkit.validation.diagnose import (
     CONFUSABLE_COS,
@@ -97,6 +98,31 @@ def test_residual_no_candidate_explains_is_unexplained_and_names_the_condition()
     assert d.verdict == "unexplained"
     assert d.follows["covariate"] == "drop_height_mm"
     assert d.follows["signed"] == pytest.approx(1.0, abs=1e-9)
+
+
+def test_signature_noise_is_counted_in_what_is_left():
+    # residual = 0.5 x (tilt, 42 in chi2 after the offset) + a bend orthogonal to 1 and x
+    # (20 in chi2): the tilt explains 42 / 62 = 68 %, and what it leaves (chi2 20 on
+    # 8 - 1 - 1 = 6 dof, p = 0.003) is above the noise, so it is not named ...
+    xc = X - X.mean()
+    bend = xc**2 - (xc**2).mean()
+    bend -= (bend @ xc) / (xc @ xc) * xc
+    bend *= math.sqrt(20) * 0.5 / np.linalg.norm(bend)
+    r = 0.5 * xc + bend
+    sigma = np.full(N, 0.5)
+    d = diagnose(r, sigma, ONE[:, None], [sig("tilt", X)])
+    top = d.ranking[0]
+    assert top.explained == pytest.approx(42 / 62, rel=1e-9)
+    assert top.p_after == pytest.approx(stats.chi2.sf(20, 6), rel=1e-9)
+    assert d.verdict == "unexplained"
+    # ... unless the tilt's signature was measured with a standard error of 1 deg per unit:
+    # its fitted contribution 0.5 x then carries 0.5 deg of seed noise, the rows' variance
+    # is 0.25 + 0.25 and what is left is chi2 20 x 0.25 / 0.5 = 10 (p = 0.12)
+    d = diagnose(r, sigma, ONE[:, None], [sig("tilt", X, se=np.ones((N, 1)))])
+    top = d.ranking[0]
+    assert top.strength[0] == pytest.approx(0.5, rel=1e-9)
+    assert top.p_after == pytest.approx(stats.chi2.sf(10, 6), rel=1e-9)
+    assert d.verdict == "effect" and d.best == "tilt"
 
 
 def test_implausible_strength_is_not_named():

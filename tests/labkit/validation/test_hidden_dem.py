@@ -13,9 +13,9 @@ and the RMSE after adding it at most 1.5 x the noise; with no hidden effect it m
 "no effect needed"; with an effect written and registered only here (a humidity-gated
 liquid bridge, outside the candidates) it must say "unexplained".
 
-Cost: about 1,300 drum runs of 0.5-1.5 s, about 9 min on 2 cores without the cohesion case
-(``python benchmarks/diagnose_hidden.py --seeds 1,2 --after-iter 5`` prints the same table
-with timings, the cohesion case included).
+Cost: about 1,350 drum runs of 0.5-1.5 s, 658 s on an idle 2-core machine (cohesion, with 4
+seeds a row, 248 s of it); ``python benchmarks/diagnose_hidden.py --after-iter 5`` prints the
+same five cases as a table with timings.
 """
 
 import math
@@ -26,6 +26,7 @@ from numba import njit
 
 from labkit.validation.engine import DemPredictor
 from labkit.validation.hidden import (
+    CASE_SEEDS,
     DRUM_SETUP,
     STANDARD_MODEL,
     STANDARD_TRUTH,
@@ -49,18 +50,13 @@ def dem_predict(tmp_path_factory):
     return DemPredictor(store=str(store), workers=2, progress=False)
 
 
-CASES = {c.name: c for c in standard_cases(SETUP, seeds=SEEDS, **STANDARD_TRUTH)}
+#: The cohesion case runs 4 seeds a row (hidden.CASE_SEEDS: a cohesive bed's angle scatters
+#: more from seed to seed), the others 2.
+CASES = {c.name: c for c in standard_cases(SETUP, seeds=SEEDS, case_seeds=CASE_SEEDS,
+                                           **STANDARD_TRUTH)}
 
 
-#: Cohesion is ranked first and its strength comes out within 30 % (0.00549 against
-#: 0.005), but the RMSE after adding it stays at 1.07 deg (criterion 0.75): a cohesive bed
-#: flows in clusters and its angle scatters more from seed to seed, and runs at different
-#: parameters do not stay correlated (benchmarks/README.md). It runs with ``-m slow``.
-SLOW = {"cohesion"}
-
-
-@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW
-                                  else n for n in CASES])
+@pytest.mark.parametrize("name", list(CASES))
 def test_hidden_effect_is_diagnosed(dem_predict, name):
     model = standard_model(SETUP, seeds=SEEDS, **STANDARD_MODEL)
     res = run_hidden(dem_predict, model, standard_design(), CASES[name], noise_deg=NOISE,
