@@ -215,8 +215,8 @@ STANDARD_TRUTH = {"friction": 0.5, "rolling": 0.2, "base_glass": 0.15, "cohesion
 #: ``case_seeds``). A cohesive bed moves in clusters: its seed-to-seed sd, pooled over the
 #: 8 rows, was 0.79 deg against 0.58 deg for the base model (4 seeds). With 2 seeds the
 #: re-calibration ended at friction 0.480, surface energy 0.00549 (truth 0.5, 0.005) with an
-#: RMSE of 1.07 deg, all but the criterion's 0.75 being the model's seed noise; with 4 it
-#: ended at 0.512, 0.00500 with 0.53 deg (benchmarks/README.md, hidden effects).
+#: RMSE of 1.07 deg (a perfect model would show 0.74 deg at that seed noise; the criterion
+#: is 0.75); with 4 it ended at 0.512, 0.00500 with 0.53 deg (benchmarks/README.md).
 CASE_SEEDS = {"cohesion": (1, 2, 3, 4)}
 #: The base model's friction start and the candidates' probes (``standard_model``).
 STANDARD_MODEL = {"friction_start": 0.4, "probes": {"cohesion": 3e-3}}
