@@ -52,9 +52,11 @@ def add_model_options(p, *, sand_many: bool = False) -> None:
                    help="balls per clump: 1 (plain balls), 2, 4 (thesis, default)")
     p.add_argument("--size-convention", choices=["diameter", "radius"], default=None,
                    help="sieve opening = grain diameter (default) or radius (the thesis)")
-    p.add_argument("--preset", choices=["quick", "paper"], default=None,
+    p.add_argument("--preset", choices=["quick", "standard", "paper"], default=None,
                    help="quick: 200 grains, soft contacts, 20 mm drop, ~seconds a run "
-                        "(default); paper: thesis counts (2000/1251), 200 mm drop")
+                        "(default); standard: 500 uniform / 1,000 well-graded grains, flanks "
+                        "fitted over 15-85 %% of the height, seeds until the mean's standard "
+                        "error is <= 0.5 deg; paper: thesis counts (2000/1251), 200 mm drop")
     p.add_argument("--particles", type=int, default=None,
                    help="number of grains (overrides the preset)")
     p.add_argument("--drop-height-mm", type=float, default=None,
@@ -70,11 +72,13 @@ def add_model_options(p, *, sand_many: bool = False) -> None:
                         "(repeatable)")
 
 
-def add_run_options(p, default_seeds: int = 3) -> None:
+def add_run_options(p, default_seeds: int | None = 3) -> None:
     """How the runs are run: seeds, pool or cluster, store."""
+    default_text = (f"default {default_seeds}" if default_seeds is not None else
+                    "default: the preset's, for 'standard' as many as it takes to bring the "
+                    "mean's standard error to 0.5 deg (6-16), otherwise 3")
     p.add_argument("--seeds", type=int, default=default_seeds,
-                   help=f"number of seeds per configuration (seeds 0..N-1; default "
-                        f"{default_seeds})")
+                   help=f"number of seeds per configuration (seeds 0..N-1; {default_text})")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="Dask scheduler address (tcp://host:8786): run on that cluster "
                         "instead of the local process pool")
@@ -184,7 +188,10 @@ def register(subparsers) -> None:
                     "an image of each pile with the fitted lines (pile_seedK.png), VTK files "
                     "of the final state (vtk/) and runs.csv.")
     add_model_options(r)
-    add_run_options(r)
+    add_run_options(r, default_seeds=None)
+    r.add_argument("--target-se", type=float, default=None, metavar="DEG",
+                   help="add seeds (a batch per round) until the seed-mean angle's standard "
+                        "error is at most DEG (default: the preset's; standard 0.5)")
     add_common_options(r, default_out="out/dem")
     r.set_defaults(func=run_repose_cmd)
 
@@ -233,21 +240,40 @@ def _pile_image(run, path: Path) -> str | None:
 
     on = np.asarray(run.on_plate, dtype=bool)
     x, y, r = run.x_m[on], run.y_m[on], run.r_m[on]
-    res = measure_model_pile(x, y, r, band=(0.25, 0.75), base_y=0.0)
+    from labkit.simulate.runner import flank_band
+
+    res = measure_model_pile(x, y, r, band=flank_band(run.config.resolved()), base_y=0.0)
     return str(plot_model_pile(x, y, r, res, path))
 
 
 def run_repose_cmd(args) -> int:
     from labkit.fileio import write_csv, write_json
     from labkit.simulate import run_many, summarise_seeds
+    from labkit.simulate.precision import run_to_precision, seed_policy
+    from labkit.simulate.runner import check_heap, flank_band
     from labkit.simulate.sweep import sweep_frame
 
-    if args.seeds < 1:
+    if args.seeds is not None and args.seeds < 1:
         raise InputError("--seeds must be >= 1", field="--seeds")
+    if args.target_se is not None and not args.target_se > 0:
+        raise InputError("--target-se must be > 0 deg", field="--target-se")
     cfg = config_from_args(args)
+    check_heap(cfg)
     out = out_dir(args)
+    pol = seed_policy(cfg)
+    target = args.target_se if args.target_se is not None else pol["target_se_deg"]
     t0 = time.perf_counter()
-    runs = run_many([cfg], args.seeds, **run_kwargs(args, out))
+    kw = run_kwargs(args, out)
+    if args.seeds is not None:
+        # a fixed count: that many seeds, no more (the target is reported, not pursued)
+        lo = hi = max(args.seeds, 1)
+    else:
+        lo, hi = pol["seeds_min"], pol["seeds_max"]
+    if lo >= 2 and (target is not None and hi > lo):
+        runs, _ = run_to_precision(cfg, target_se_deg=target, seeds_min=lo, seeds_max=hi,
+                                   **kw)
+    else:
+        runs = run_many([cfg], lo, **kw)
     wall = time.perf_counter() - t0
     s = summarise_seeds(runs)
     images, vtks = [], []
@@ -259,8 +285,12 @@ def run_repose_cmd(args) -> int:
         if v:
             vtks.append(v)
     write_csv(out / "runs.csv", sweep_frame(runs))
+    reached = bool(target is not None and s["se_deg"] <= target)
     doc = {"mean_deg": s["mean_deg"], "left_deg": s["left_deg"], "right_deg": s["right_deg"],
            "spread_deg": s["spread_deg"], "se_deg": s["se_deg"], "seeds": s["seeds"],
+           "target_se_deg": target, "target_reached": reached,
+           "angles_deg": [r.mean_deg for r in runs], "seed_list": [r.seed for r in runs],
+           "flank_band": list(flank_band(cfg.resolved())),
            "particles": s["particles"], "wall_s": wall,
            "run_wall_s": [r.wall_s for r in runs], "cached": [r.cached for r in runs],
            "config": cfg.to_dict(), "config_hash": cfg.hash(), "images": images, "vtk": vtks,
@@ -269,11 +299,15 @@ def run_repose_cmd(args) -> int:
     if args.json:
         emit_json(doc)
     else:
-        spread = "" if not math.isfinite(s["spread_deg"]) else f" +/- {s['spread_deg']:.1f}"
+        se = "" if not math.isfinite(s["se_deg"]) else f" +/- {s['se_deg']:.2f} (se)"
+        sd = "" if not math.isfinite(s["spread_deg"]) else f", seed sd {s['spread_deg']:.1f}"
         print(f"{cfg.label()} ({cfg.resolved().preset}, {cfg.resolved().particle_count} "
-              f"grains): angle of repose {s['mean_deg']:.1f}{spread} deg over {s['seeds']} "
-              f"seed(s) (left {s['left_deg']:.1f}, right {s['right_deg']:.1f}); "
+              f"grains): angle of repose {s['mean_deg']:.2f}{se} deg over {s['seeds']} "
+              f"seed(s){sd} (left {s['left_deg']:.1f}, right {s['right_deg']:.1f}); "
               f"{wall:.1f} s wall")
+        if target is not None and not reached:
+            print(f"  standard error target {target:g} deg not reached with {len(runs)} "
+                  "seed(s)")
         for r in runs:
             flag = " (stored)" if r.cached else ""
             print(f"  seed {r.seed}: {r.mean_deg:.1f} deg, {r.particles} grains in the pile, "

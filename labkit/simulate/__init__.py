@@ -41,6 +41,10 @@ and diagnosis (see :mod:`labkit.simulate.config` for the reasons and the measure
 ``paper``: 2,000 grains uniform / 1,251 well graded (Section 7.4), 200 mm drop,
 Hertz E = 1e7 Pa, nu = 0.3, restitution 0.5, dt = 3.5e-6 s
 (the LAMMPS reference pour's contact), settle at KE < 1e-5 of the PE released (max 12 s).
+``standard``: the quick preset's contact and procedure with heaps large enough to calibrate on
+(500 grains uniform, 1,000 well graded; a sample expected to pile lower than 12 D50 is refused
+as a carpet), flanks fitted over 15-85 % of the height, and seeds run until the seed-mean
+angle's standard error is <= 0.5 deg (6-16 seeds; :func:`run_to_precision`).
 
 Examples
 --------
@@ -62,7 +66,15 @@ from labkit.simulate.calibrate import (
     ridge_config,
 )
 from labkit.simulate.config import PRESETS, ContactParams, ReposeConfig, config_hash
-from labkit.simulate.runner import ReposeRun, run_many, run_repose, summarise_seeds
+from labkit.simulate.precision import run_to_precision, seed_policy
+from labkit.simulate.runner import (
+    ReposeRun,
+    check_heap,
+    flank_band,
+    run_many,
+    run_repose,
+    summarise_seeds,
+)
 from labkit.simulate.sample import (
     SANDS,
     density_from_gs,
@@ -87,7 +99,8 @@ from labkit.simulate.sweep import (
 
 __all__ = [
     "ReposeConfig", "ContactParams", "PRESETS", "config_hash",
-    "ReposeRun", "run_repose", "run_many", "summarise_seeds",
+    "ReposeRun", "run_repose", "run_many", "summarise_seeds", "run_to_precision",
+    "seed_policy", "check_heap", "flank_band",
     "RunStore", "code_version", "run_key",
     "grid", "run_sweep", "sweep_frame", "summary_frame", "thesis_table", "plot_sweep",
     "write_sweep_outputs", "pfc2d_reference", "lab_angles",

@@ -51,7 +51,8 @@ from labkit.simulate.sample import (
     thesis_gradation,
 )
 
-__all__ = ["ContactParams", "ReposeConfig", "PRESETS", "config_hash", "pile_height_mm"]
+__all__ = ["ContactParams", "ReposeConfig", "PRESETS", "DEFAULT_FLANK_BAND", "config_hash",
+           "pile_height_mm", "preset_value", "heap_height_d50", "mass_median_mm"]
 
 
 def _positive(name, value):
@@ -128,7 +129,33 @@ PRESETS = {
         "drop_over_pile": 1.5, "fill_time_s": 0.3,
         "drum_froude": 0.025, "drum_fill": 0.35, "drum_turns": 2.0,
     },
+    "standard": {
+        "count_uniform": 500, "count_well": 1000,
+        "contact": ContactParams(model="hertz", youngs_modulus_pa=5.0e6, poisson=0.3,
+                                 restitution=0.3, time_step_s=6.0e-6, local_damping=0.2),
+        "settle_ke_fraction": 1.0e-3, "max_simulated_s": 4.0, "drop_height_mm": 20.0,
+        "drop_over_pile": 1.5, "fill_time_s": 0.03,
+        "drum_froude": 0.025, "drum_fill": 0.35, "drum_turns": 0.64,
+        "flank_band": (0.15, 0.85), "min_heap_d50": 12.0,
+        "seeds_min": 6, "seeds_max": 16, "target_se_deg": 0.5,
+    },
 }
+
+#: Height band of the flank fits, fractions of the pile height, where a preset names none:
+#: "near the mid-height of the slope" (thesis Section 5.3; the peers' analyze_pile.py uses
+#: 25-75 % too).
+DEFAULT_FLANK_BAND = (0.25, 0.75)
+
+
+def preset_value(preset: str, key: str, default=None):
+    """A preset's setting, or ``default`` where the preset has none (see :data:`PRESETS`).
+
+    Examples
+    --------
+    >>> preset_value("standard", "flank_band"), preset_value("quick", "flank_band")
+    ((0.15, 0.85), None)
+    """
+    return PRESETS[preset].get(key, default)
 
 #: Mass of the lab sample the paper counts stand for (Section 5.2), g.
 LAB_SAMPLE_MASS_G = 750.0
@@ -158,6 +185,51 @@ def pile_height_mm(gradation, count: int, size_convention: str = "diameter",
         mean_d2 *= 4.0
     area = count * math.pi / 4.0 * mean_d2
     return math.sqrt(area * math.tan(math.radians(angle_deg)) / solid_fraction)
+
+
+def mass_median_mm(gradation, size_convention: str = "diameter") -> float:
+    """D50 of a gradation, mm: the size with half the mass finer, linear inside a bin
+    (the model spreads sizes uniformly between a bin's openings); doubled under the
+    thesis's radius convention.
+
+    Examples
+    --------
+    >>> round(mass_median_mm(((0.42, 1.19, 1.0),)), 3)
+    0.805
+    >>> round(mass_median_mm(((0.21, 0.42, 0.5), (0.42, 1.19, 0.5))), 3)
+    0.42
+    """
+    bins = sorted(normalise_gradation(gradation))
+    total = sum(b[2] for b in bins)
+    acc = 0.0
+    d50 = bins[-1][1]
+    for lo, hi, w in bins:
+        if acc + w >= 0.5 * total and w > 0:
+            d50 = lo + (hi - lo) * (0.5 * total - acc) / w
+            break
+        acc += w
+    return d50 * (2.0 if size_convention == "radius" else 1.0)
+
+
+def heap_height_d50(gradation, count: int, size_convention: str = "diameter") -> float:
+    """Expected pile height in mass-median grain diameters (D50).
+
+    :func:`pile_height_mm` at a 30 deg heap (the low end of sand piles, so the estimate
+    errs on the side of refusing) over :func:`mass_median_mm`. The ``standard`` preset
+    refuses a sample below its ``min_heap_d50``: such a pile is a layer a few grains thick,
+    and its flank angle follows the grain count rather than the grains (150 uniform grains,
+    9.6 D50 expected: 23.8 deg against 35.5 deg at 500 grains, 17.5 D50;
+    ``benchmarks/funnel_standard.py``).
+
+    Examples
+    --------
+    500 grains of 0.42-1.19 mm: 14.1 mm high at 30 deg, 17.5 diameters of 0.805 mm:
+
+    >>> round(heap_height_d50(((0.42, 1.19, 1.0),), 500), 1)
+    17.5
+    """
+    return (pile_height_mm(gradation, count, size_convention, angle_deg=30.0)
+            / mass_median_mm(gradation, size_convention))
 
 
 def _freeze_effects(effects):
@@ -221,7 +293,7 @@ class ReposeConfig:
         Number of grains; default from the preset and grading, or from ``sample_mass_g``.
     sample_mass_g : float, optional
         Lab sample mass; the count is the paper count times ``sample_mass_g / 750 g``.
-    preset : {"quick", "paper"}
+    preset : {"quick", "paper", "standard"}
         Fills the unset values (count, contact, settling).
     geometry : {"funnel", "peers", "drum"}
         The thesis's funnel pour; the peers' plain pour from a 9 mm wide region 200-250 mm

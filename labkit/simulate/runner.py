@@ -24,16 +24,24 @@ from pathlib import Path
 import numpy as np
 
 from labkit.errors import ComputationError, InputError
-from labkit.simulate.config import PRESETS, ReposeConfig, config_hash
+from labkit.simulate.config import (
+    DEFAULT_FLANK_BAND,
+    PRESETS,
+    ReposeConfig,
+    config_hash,
+    heap_height_d50,
+    mass_median_mm,
+    preset_value,
+)
 from labkit.simulate.sample import sample_radii
 from labkit.simulate.store import RunStore, code_version, run_key
 
 __all__ = ["ReposeRun", "run_repose", "run_many", "thesis_clump", "summarise_seeds",
-           "pour_grains"]
+           "pour_grains", "flank_band", "check_heap"]
 
-#: Height band of the flank fits, fractions of the pile height ("near the mid-height of the
-#: slope", thesis Section 5.3; the peers' analyze_pile.py uses 25-75 % too).
-BAND = (0.25, 0.75)
+#: Height band of the flank fits where the preset names none (see
+#: :data:`labkit.simulate.config.DEFAULT_FLANK_BAND`).
+BAND = DEFAULT_FLANK_BAND
 #: Peak contact overlap (fraction of the smaller grain radius) above which a run is flagged:
 #: a third of a radius is far beyond the few percent of a well-resolved contact (quick-preset
 #: uniform pours peak near 0.2, well-graded ones near 0.6).
@@ -217,6 +225,40 @@ def pour_grains(cfg: ReposeConfig, seed: int):
                     density=float(cfg.density_kg_m3))
 
 
+def flank_band(cfg: ReposeConfig) -> tuple[float, float]:
+    """Height band (fractions of the pile height) the flanks of ``cfg``'s piles are fitted
+    over: the preset's ``flank_band``, else :data:`BAND`.
+
+    The ``standard`` preset fits 15-85 %: on 16 seeds of a 500-grain uniform pile the
+    seed-to-seed sd of the mean angle was 3.07 deg over 25-75 % and 1.42 deg over 15-85 %,
+    with means 35.30 and 35.51 deg (``benchmarks/funnel_standard.py --estimators``): a band
+    half the flank long is moved by single grains at its ends.
+    """
+    return tuple(preset_value(cfg.preset, "flank_band", BAND))
+
+
+def check_heap(cfg: ReposeConfig) -> None:
+    """Refuse a sample that its preset cannot pile into a heap (an :class:`InputError`).
+
+    Only presets with a ``min_heap_d50`` check: the expected height
+    (:func:`labkit.simulate.config.heap_height_d50`, in mass-median grain diameters) must
+    reach it, or the pour would spread into a carpet a few grains thick whose angle follows
+    the grain count rather than the grains.
+    """
+    cfg = cfg.resolved()
+    need = preset_value(cfg.preset, "min_heap_d50")
+    if need is None or cfg.geometry != "funnel":
+        return
+    have = heap_height_d50(cfg.gradation, cfg.particle_count, cfg.size_convention)
+    if have < need:
+        # the height grows as the square root of the count
+        n_need = int(math.ceil(cfg.particle_count * (need / have) ** 2 / 50.0)) * 50
+        raise InputError(
+            f"{cfg.label()}: {cfg.particle_count} grains would pile only {have:.1f} grain "
+            f"diameters (D50) high, preset {cfg.preset!r} needs {need:g}: a carpet, not a "
+            f"heap; set particle_count >= {n_need}", field="particle_count")
+
+
 # ----------------------------------------------------------------------------- one run
 def run_repose(config: ReposeConfig, seed: int = 0, *, keep_arrays: bool = True,
                vtk_stem=None, png_path=None, threads: int = 1) -> ReposeRun:
@@ -245,6 +287,7 @@ def run_repose(config: ReposeConfig, seed: int = 0, *, keep_arrays: bool = True,
 
     cfg = config.resolved()
     seed = int(seed)
+    check_heap(cfg)
     grains = pour_grains(cfg, seed)
     c = cfg.contact
     spec = ContactSpec(law=c.model, youngs_modulus=c.youngs_modulus_pa, poisson=c.poisson,
@@ -298,8 +341,9 @@ def run_repose(config: ReposeConfig, seed: int = 0, *, keep_arrays: bool = True,
     try:
         from labkit.repose import measure_model_pile
 
-        res = measure_model_pile(pour.x[sel], pour.y[sel], pour.r[sel], band=BAND,
+        res = measure_model_pile(pour.x[sel], pour.y[sel], pour.r[sel], band=flank_band(cfg),
                                  base_y=0.0, source=f"{cfg.label()} seed {seed}")
+        _refuse_carpet(cfg, res.height)
         angles = dict(mean_deg=res.mean_deg, left_deg=res.left_deg, right_deg=res.right_deg,
                       mean_se_deg=res.mean_se_deg, height_mm=res.height * 1e3,
                       base_width_mm=res.base_width * 1e3)
@@ -333,6 +377,21 @@ def run_repose(config: ReposeConfig, seed: int = 0, *, keep_arrays: bool = True,
         x_m=pour.x if keep else None, y_m=pour.y if keep else None,
         r_m=pour.r if keep else None, clump=pour.clump if keep else None,
         on_plate=pour.on_plate if keep else None)
+
+
+def _refuse_carpet(cfg: ReposeConfig, height_m: float) -> None:
+    """An :class:`InputError` (reported as "no angle") for a measured pile lower than
+    0.6 of the preset's ``min_heap_d50`` grain diameters (D50): the pre-run estimate
+    (:func:`check_heap`) assumes a 30 deg heap, and a pile that spread much flatter than
+    that is a carpet."""
+    need = preset_value(cfg.preset, "min_heap_d50")
+    if need is None:
+        return
+    h = height_m * 1e3 / mass_median_mm(cfg.gradation, cfg.size_convention)
+    if h < 0.6 * need:
+        raise InputError(f"the pile is {height_m * 1e3:.1f} mm high, {h:.1f} grain "
+                         f"diameters (D50): a carpet, not a heap (needs "
+                         f"{0.6 * need:.1f})", field="particle_count")
 
 
 def _overlap_warning(peak: float) -> list[str]:

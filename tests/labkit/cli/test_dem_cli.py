@@ -70,3 +70,27 @@ def test_dem_repose_gradation_from_a_sieve_sheet(tmp_path, capsys):
     assert cfg["grading"] == "custom"
     assert [b[:2] for b in cfg["gradation"]] == [[0.212, 0.425], [0.425, 1.18], [1.18, 2.0]]
     assert all(abs(b[2] - 1 / 3) < 0.01 for b in cfg["gradation"])
+
+
+def test_dem_repose_standard_preset_reports_seed_angles_and_standard_error(tmp_path, capsys):
+    # 300 grains: 17.5 * sqrt(300 / 500) = 13.6 D50 expected, above the preset's 12
+    argv = ["dem", "repose", "--preset", "standard", "--particles", "300", "--seeds", "2",
+            "--workers", "2", "--out", str(tmp_path), "--json"]
+    assert main(argv) == 0
+    doc = json.loads(capsys.readouterr().out)
+    angles = doc["angles_deg"]
+    assert len(angles) == 2 and doc["seed_list"] == [0, 1]
+    assert doc["mean_deg"] == pytest.approx(sum(angles) / 2)
+    # two seeds: se = |a0 - a1| / 2 (sd = |a0 - a1| / sqrt(2), over sqrt(2))
+    assert doc["se_deg"] == pytest.approx(abs(angles[0] - angles[1]) / 2)
+    assert doc["flank_band"] == [0.15, 0.85] and doc["target_se_deg"] == 0.5
+    assert doc["target_reached"] == (doc["se_deg"] <= 0.5)
+    assert doc["wall_s"] > 0
+
+
+def test_dem_repose_standard_preset_refuses_a_carpet_with_exit_2(tmp_path, capsys):
+    argv = ["dem", "repose", "--preset", "standard", "--grading", "well", "--sand", "Meric",
+            "--particles", "300", "--out", str(tmp_path)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "carpet, not a heap" in err and "particle_count" in err
