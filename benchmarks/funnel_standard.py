@@ -11,10 +11,18 @@ thesis's mid-height line and the quick/paper presets'; 15-85 %, the standard pre
 10-90 %) and prints the seed-to-seed sd and mean of each, the measurement behind the
 standard preset's band.
 
+``--sweep SAND...`` runs the friction response instead: every named sand at
+``--frictions`` (default 0.2, 0.4, 0.6, 0.8, 1.0) and ``--grading``, each point to the same
+precision, then fits dtheta/dmu per sand (weighted least squares, 95 % interval) over the
+whole range and over its lower and upper halves (where the response saturates), and draws
+``friction_response.png``.
+
 Run::
 
     python benchmarks/funnel_standard.py [--configs Sile/uniform/0.5 Meric/well/0.5]
         [--workers 2] [--out out/bench_standard] [--estimators]
+    python benchmarks/funnel_standard.py --sweep Sile Silivri Crushed Meric Sakarya
+        [--grading uniform] [--frictions 0.2 0.4 0.6 0.8 1.0] [--out out/bench_sweep]
 """
 
 from __future__ import annotations
@@ -77,6 +85,91 @@ def band_table(runs) -> dict:
     return out
 
 
+def slope_ci(mu, mean, se) -> tuple[float, float]:
+    """Weighted least-squares slope of ``mean`` on ``mu`` (weights 1/se^2) and the half
+    width of its 95 % interval (t on n - 2 dof, scaled by the fit's own scatter when that
+    exceeds the standard errors).
+
+    Examples
+    --------
+    >>> b, h = slope_ci([0.2, 0.6, 1.0], [20.0, 24.0, 28.0], [0.5, 0.5, 0.5])
+    >>> round(b, 6), bool(h > 0)
+    (10.0, True)
+    """
+    from scipy import stats
+
+    mu, mean, se = (np.asarray(v, float) for v in (mu, mean, se))
+    w = 1.0 / se ** 2
+    xm = np.sum(w * mu) / w.sum()
+    ym = np.sum(w * mean) / w.sum()
+    sxx = np.sum(w * (mu - xm) ** 2)
+    b = float(np.sum(w * (mu - xm) * (mean - ym)) / sxx)
+    dof = mu.size - 2
+    var_b = 1.0 / sxx
+    if dof > 0:
+        chi2 = float(np.sum(w * (mean - ym - b * (mu - xm)) ** 2))
+        var_b *= max(1.0, chi2 / dof)
+        t = float(stats.t.ppf(0.975, dof))
+    else:
+        t = 1.96
+    return b, t * math.sqrt(var_b)
+
+
+def sweep(args, store) -> list[dict]:
+    """The friction response of each sand: rows per point, slopes per sand."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    points, slopes = [], []
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for sand in args.sweep:
+        rows = []
+        for mu in args.frictions:
+            cfg = ReposeConfig(sand=sand, grading=args.grading, friction=mu,
+                               preset=args.preset)
+            t0 = time.perf_counter()
+            runs, s = run_to_precision(cfg, workers=args.workers, store=store,
+                                       progress=False)
+            rows.append({"sand": sand, "grading": args.grading, "friction": mu,
+                         "mean_deg": s["mean_deg"], "se_deg": s["se_deg"],
+                         "sd_deg": s["spread_deg"], "seeds": s["seeds"],
+                         "wall_s": time.perf_counter() - t0,
+                         "computed": sum(not r.cached for r in runs)})
+            print(f"{sand} {args.grading} mu {mu:g}: {s['mean_deg']:.2f} +/- "
+                  f"{s['se_deg']:.2f} deg ({s['seeds']} seeds)", flush=True)
+        points += rows
+        mu = np.array([r["friction"] for r in rows])
+        m = np.array([r["mean_deg"] for r in rows])
+        e = np.array([r["se_deg"] for r in rows])
+        half = mu.size // 2
+        whole = slope_ci(mu, m, e)
+        low = slope_ci(mu[:half + 1], m[:half + 1], e[:half + 1])
+        high = slope_ci(mu[half:], m[half:], e[half:])
+        slopes.append({"sand": sand, "slope": whole, "low": low, "high": high,
+                       "mu_low": (float(mu[0]), float(mu[half])),
+                       "mu_high": (float(mu[half]), float(mu[-1]))})
+        ax.errorbar(mu, m, yerr=1.96 * e, marker="o", capsize=3, label=sand)
+    ax.set_xlabel("interparticle friction")
+    ax.set_ylabel("angle of repose (deg), 95 % interval of the seed mean")
+    ax.set_title(f"{args.preset} preset, {args.grading} grading")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(Path(args.out) / "friction_response.png", dpi=120)
+    print("\n| sand | " + " | ".join(f"mu {m:g}" for m in args.frictions)
+          + " | dtheta/dmu (deg per unit) | lower half | upper half |")
+    print("|---|" + "---|" * (len(args.frictions) + 3))
+    for sl in slopes:
+        vals = [p for p in points if p["sand"] == sl["sand"]]
+        cells = " | ".join(f"{p['mean_deg']:.1f} +/- {p['se_deg']:.1f}" for p in vals)
+        fmt = "{:.1f} [{:.1f}, {:.1f}]"
+        print(f"| {sl['sand']} | {cells} | "
+              + " | ".join(fmt.format(b, b - h, b + h)
+                           for b, h in (sl["slope"], sl["low"], sl["high"])) + " |")
+    return [{"points": points, "slopes": slopes}]
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--configs", nargs="+",
@@ -89,11 +182,25 @@ def main(argv=None):
     ap.add_argument("--seeds-max", type=int, default=None)
     ap.add_argument("--estimators", action="store_true",
                     help="re-measure the piles with three flank bands")
+    ap.add_argument("--sweep", nargs="+", default=None, metavar="SAND",
+                    help="friction response of these sands instead of --configs")
+    ap.add_argument("--grading", default="uniform", choices=["uniform", "well"])
+    ap.add_argument("--frictions", nargs="+", type=float, default=[0.2, 0.4, 0.6, 0.8, 1.0])
     ap.add_argument("--out", default="out/bench_standard")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     store = RunStore(out / "runs.sqlite")
+    if args.sweep:
+        t0 = time.perf_counter()
+        doc = {"sweep": sweep(args, store), "wall_s": time.perf_counter() - t0,
+               "loadavg": os.getloadavg(), "workers": args.workers,
+               "command": "python benchmarks/funnel_standard.py "
+                          + " ".join(argv or sys.argv[1:])}
+        (out / "friction_response.json").write_text(json.dumps(doc, indent=2))
+        print(f"{doc['wall_s']:.0f} s wall; load average {doc['loadavg'][0]:.2f}")
+        print(f"rerun: {doc['command']}")
+        return
     rows = []
     for text in args.configs:
         cfg = parse_config(text, args.preset)
@@ -105,6 +212,7 @@ def main(argv=None):
         row = {"config": text, "grains": cfg.resolved().particle_count,
                "mean_deg": s["mean_deg"], "se_deg": s["se_deg"], "sd_deg": s["spread_deg"],
                "seeds": s["seeds"], "runs": s["runs"], "reached": s["reached"],
+               "refused": s.get("refused"), "heap_height_d50": s["heap"]["height_d50"],
                "wall_s": wall, "computed": sum(not r.cached for r in runs),
                "run_wall_s_mean": float(np.mean([r.wall_s for r in runs])),
                "steps_mean": float(np.mean([r.steps for r in runs])),

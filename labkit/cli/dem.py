@@ -249,7 +249,7 @@ def _pile_image(run, path: Path) -> str | None:
 def run_repose_cmd(args) -> int:
     from labkit.fileio import write_csv, write_json
     from labkit.simulate import run_many, summarise_seeds
-    from labkit.simulate.precision import run_to_precision, seed_policy
+    from labkit.simulate.precision import heap_verdict, run_to_precision, seed_policy
     from labkit.simulate.runner import check_heap, flank_band
     from labkit.simulate.sweep import sweep_frame
 
@@ -285,8 +285,12 @@ def run_repose_cmd(args) -> int:
         if v:
             vtks.append(v)
     write_csv(out / "runs.csv", sweep_frame(runs))
+    heap = heap_verdict(cfg, runs)
+    if heap["carpet"]:
+        s.update(mean_deg=math.nan, se_deg=math.nan)
     reached = bool(target is not None and s["se_deg"] <= target)
-    doc = {"mean_deg": s["mean_deg"], "left_deg": s["left_deg"], "right_deg": s["right_deg"],
+    doc = {"refused": heap["reason"] or None, "heap_height_d50": heap["height_d50"],
+           "mean_deg": s["mean_deg"], "left_deg": s["left_deg"], "right_deg": s["right_deg"],
            "spread_deg": s["spread_deg"], "se_deg": s["se_deg"], "seeds": s["seeds"],
            "target_se_deg": target, "target_reached": reached,
            "angles_deg": [r.mean_deg for r in runs], "seed_list": [r.seed for r in runs],
@@ -305,7 +309,9 @@ def run_repose_cmd(args) -> int:
               f"grains): angle of repose {s['mean_deg']:.2f}{se} deg over {s['seeds']} "
               f"seed(s){sd} (left {s['left_deg']:.1f}, right {s['right_deg']:.1f}); "
               f"{wall:.1f} s wall")
-        if target is not None and not reached:
+        if heap["carpet"]:
+            print(f"  refused: {heap['reason']}")
+        elif target is not None and not reached:
             print(f"  standard error target {target:g} deg not reached with {len(runs)} "
                   "seed(s)")
         for r in runs:
@@ -315,7 +321,7 @@ def run_repose_cmd(args) -> int:
                   + (f"; {'; '.join(r.warnings)}" if r.warnings else ""))
         print(f"  wrote {out}/repose_model.json, runs.csv, {len(images)} image(s), "
               f"{len(vtks)} VTK file(s)")
-    return 0 if s["seeds"] else 1
+    return 0 if s["seeds"] and not heap["carpet"] else 1
 
 
 THESIS_FRICTIONS = {"uniform": [0.5, 0.6, 0.7, 0.8, 0.9], "well": [0.4, 0.5, 0.6, 0.7, 0.8, 0.9]}

@@ -23,6 +23,19 @@ Presets
     3.5-3.9 s with the thesis's radius convention, 4.3-5.0 s a well-graded one.
     Seed-to-seed spread: 0.2-5 deg uniform, 5-7 deg well graded (3 seeds; a 200-grain
     well-graded pile is only a few of its largest grains high, so its angle is a rough one).
+``standard``
+    The quick preset's contact law and procedure (funnel, gate, pour, settle at KE < 1e-3
+    of the PE released, photo-style measurement) with heaps large enough to calibrate on:
+    500 grains uniform, 1,000 well graded, a sample expected to pile lower than 12
+    mass-median diameters (:func:`heap_height_d50`) refused as a carpet and a measured pile
+    lower than 7.2 of them reported without an angle; the flanks fitted over 15-85 % of the
+    height; seeds added until the seed-mean angle's standard error is <= 0.5 deg (6 to 16
+    seeds, :func:`labkit.simulate.precision.run_to_precision`). Measured on the 2-core
+    machine (``benchmarks/funnel_standard.py``, ``benchmarks/README.md``): seed sd 1.1-2.6
+    deg for 500 uniform grains, 8-13 s a run. Scalings against the lab, each measured there:
+    the grain count (a 2D heap of 500 grains is about 18 D50 high; Sile uniform at friction
+    0.5 stands at 23.8 deg with 150 grains, 35.5 with 500, 40.9 with 1,000), the drop height
+    (20 mm, or 1.5 pile heights; lab 200 mm), stiffness (E = 5e6 Pa) and local damping 0.2.
 ``paper``
     The thesis's counts (2,000 grains uniform, 1,251 well graded, Section 7.4) and the contact
     stiffness of the LAMMPS reference pour (Hertz, E = 1e7 Pa, nu = 0.3, restitution 0.5,
@@ -378,6 +391,13 @@ class ReposeConfig:
         if int(self.balls_per_clump) < 1:
             raise InputError("balls_per_clump must be >= 1", field="balls_per_clump")
         set_(self, "balls_per_clump", int(self.balls_per_clump))
+        if (self.shape == "clumps" and self.clump_library is None
+                and self.balls_per_clump not in (1, 2, 4)):
+            # checked here, before any run, so a bad value is bad input (exit 2) and not a
+            # failed run in a worker
+            raise InputError(f"no built-in clump with {self.balls_per_clump} balls: give a "
+                             "clump_library (labkit clumps) or use 1, 2 or 4",
+                             field="balls_per_clump")
         if self.particle_count is not None:
             if int(self.particle_count) < 1:
                 raise InputError("particle_count must be >= 1", field="particle_count")

@@ -14,11 +14,47 @@ from __future__ import annotations
 import math
 import os
 
+import numpy as np
+
 from labkit.errors import InputError
-from labkit.simulate.config import ReposeConfig, preset_value
+from labkit.simulate.config import ReposeConfig, mass_median_mm, preset_value
 from labkit.simulate.runner import run_many, summarise_seeds
 
-__all__ = ["run_to_precision", "seed_policy"]
+__all__ = ["run_to_precision", "seed_policy", "heap_verdict"]
+
+
+def heap_verdict(config: ReposeConfig, runs) -> dict:
+    """Whether the seeds' piles are heaps: their mean measured height in mass-median grain
+    diameters against the preset's ``min_heap_d50`` (the bar the expected height must clear
+    before a run, :func:`labkit.simulate.runner.check_heap`).
+
+    Returns ``{"height_d50": float, "min_heap_d50": float or None, "carpet": bool,
+    "reason": str}``; ``carpet`` is False where the preset sets no bar. Decided on the
+    configuration, not per seed, so that no seed is dropped for being low (that would bias
+    the mean upward). Measured: Meric uniform at friction 0.6 without local damping spread
+    500 grains into piles 6.7 mm (8.3 D50) high at 10.4 deg, against 14.3 mm (17.8 D50)
+    and 35.0 deg with the preset's 0.2.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace as R
+    >>> v = heap_verdict(ReposeConfig(preset="standard"), [R(height_mm=6.7)] * 3)
+    >>> round(v["height_d50"], 1), v["carpet"]
+    (8.3, True)
+    """
+    cfg = config.resolved()
+    need = preset_value(cfg.preset, "min_heap_d50")
+    h = np.array([getattr(r, "height_mm", math.nan) for r in runs], dtype=float)
+    h = h[np.isfinite(h)]
+    d50 = mass_median_mm(cfg.gradation, cfg.size_convention)
+    hd = float(h.mean() / d50) if h.size else math.nan
+    carpet = bool(need is not None and not hd >= need)
+    reason = ""
+    if carpet:
+        reason = (f"the piles are {hd:.1f} grain diameters (D50) high on average, below the "
+                  f"{need:g} of a heap: a carpet, no angle reported (raise particle_count "
+                  "or check what spreads the grains)")
+    return {"height_d50": hd, "min_heap_d50": need, "carpet": carpet, "reason": reason}
 
 
 def seed_policy(cfg: ReposeConfig) -> dict:
@@ -58,7 +94,9 @@ def run_to_precision(config: ReposeConfig, *, target_se_deg: float | None = None
     -------
     (list of ReposeRun, dict)
         The runs, seeds in order, and :func:`summarise_seeds` of them with
-        ``target_se_deg``, ``reached`` (bool) and ``batches`` added.
+        ``target_se_deg``, ``reached`` (bool), ``batches`` and ``heap``
+        (:func:`heap_verdict`) added; for a carpet ``mean_deg`` and ``se_deg`` are NaN,
+        ``refused`` says why, and no seeds beyond the first batch are run.
     """
     pol = seed_policy(config)
     target = pol["target_se_deg"] if target_se_deg is None else float(target_se_deg)
@@ -73,11 +111,18 @@ def run_to_precision(config: ReposeConfig, *, target_se_deg: float | None = None
     runs = list(run_many([config], list(range(lo)), workers=workers, **run_kw))
     batches = 1
     s = summarise_seeds(runs)
-    while target is not None and len(runs) < hi and not (s["se_deg"] <= target):
+    heap = heap_verdict(config, runs)
+    while (target is not None and len(runs) < hi and not (s["se_deg"] <= target)
+           and not heap["carpet"]):
         more = list(range(len(runs), min(hi, len(runs) + batch)))
         runs += run_many([config], more, workers=workers, **run_kw)
         batches += 1
         s = summarise_seeds(runs)
-    s = dict(s, target_se_deg=target, batches=batches,
-             reached=bool(target is not None and s["se_deg"] <= target))
+        heap = heap_verdict(config, runs)
+    s = dict(s, target_se_deg=target, batches=batches, heap=heap,
+             reached=bool(target is not None and s["se_deg"] <= target
+                          and not heap["carpet"]))
+    if heap["carpet"]:
+        # the preset refuses to give a carpet an angle
+        s.update(mean_deg=math.nan, se_deg=math.nan, refused=heap["reason"])
     return runs, s

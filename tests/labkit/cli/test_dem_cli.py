@@ -94,3 +94,10 @@ def test_dem_repose_standard_preset_refuses_a_carpet_with_exit_2(tmp_path, capsy
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert "carpet, not a heap" in err and "particle_count" in err
+
+
+def test_a_built_in_clump_that_does_not_exist_is_bad_input(tmp_path, capsys):
+    # built-in clumps have 1, 2 or 4 balls; 3 needs a clump library (exit 2, not a failed run)
+    argv = ["dem", "repose", "--balls-per-clump", "3", "--out", str(tmp_path)]
+    assert main(argv) == 2
+    assert "no built-in clump with 3 balls" in capsys.readouterr().err

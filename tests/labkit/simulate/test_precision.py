@@ -1,6 +1,7 @@
 """Seeds until the seed-mean angle is precise enough (labkit.simulate.precision), and the
 standard preset's heap check."""
 
+import math
 from types import SimpleNamespace
 
 import pytest
@@ -12,13 +13,14 @@ from labkit.simulate.config import heap_height_d50, mass_median_mm
 from labkit.simulate.runner import check_heap, flank_band
 
 
-def fake_runs(angles, calls):
+def fake_runs(angles, calls, height_mm=14.0):
     """A run_many stand-in: seed s has angle ``angles[s]``; records the seeds asked for."""
 
     def run_many(configs, seeds, workers=None, **kw):
         calls.append(list(seeds))
         return [SimpleNamespace(mean_deg=angles[s], left_deg=angles[s], right_deg=angles[s],
-                                wall_s=1.0, particles=100, seed=s) for s in seeds]
+                                wall_s=1.0, particles=100, seed=s, height_mm=height_mm)
+                for s in seeds]
     return run_many
 
 
@@ -49,6 +51,17 @@ def test_a_seed_policy_without_a_target_runs_its_minimum(monkeypatch):
     monkeypatch.setattr(P, "run_many", fake_runs([30.0, 35.0, 40.0], calls))
     runs, s = P.run_to_precision(ReposeConfig(preset="quick"))
     assert calls == [[0, 1, 2]] and s["target_se_deg"] is None and not s["reached"]
+
+
+def test_a_carpet_is_refused_after_the_first_batch(monkeypatch):
+    # piles 6.7 mm high over D50 = 0.805 mm (Sile uniform): 8.3 diameters, below the 12 of
+    # a heap -> no angle, and no more seeds than the first six
+    calls = []
+    monkeypatch.setattr(P, "run_many", fake_runs([10.0, 14.0] * 10, calls, height_mm=6.7))
+    runs, s = P.run_to_precision(ReposeConfig(preset="standard"), workers=2)
+    assert calls == [[0, 1, 2, 3, 4, 5]]
+    assert s["heap"]["carpet"] and s["heap"]["height_d50"] == pytest.approx(6.7 / 0.805)
+    assert math.isnan(s["mean_deg"]) and not s["reached"] and "carpet" in s["refused"]
 
 
 def test_bad_seed_bounds_are_input_errors():
