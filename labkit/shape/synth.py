@@ -375,7 +375,9 @@ class Photo:
 def render_photo(grains, positions, shape=(1000, 1400), *, angles=None, blur_px=1.2,
                  noise=0.02, light_gradient=0.25, dark_on_light=True, bit_depth=8,
                  color=False, contrast=0.55, shadow=0.0, shadow_offset=(5.0, 7.0),
-                 shadow_blur=6.0, texture=0.0, seed=0, supersample=4) -> Photo:
+                 shadow_blur=6.0, texture=0.0, seed=0, supersample=4, rim_roughness=0.0,
+                 rim_correlation_px=3.0, highlights=0, background_ramp=0.0,
+                 translucent=0.0) -> Photo:
     """Render grains (outlines in pixels, x right y up, about their centroid) into a photo.
 
     Parameters
@@ -403,6 +405,24 @@ def render_photo(grains, positions, shape=(1000, 1400), *, angles=None, blur_px=
     texture : float
         Mottling inside the grains (a smooth random field of 4 px correlation length), its
         standard deviation as a fraction of ``contrast``.
+    rim_roughness : float
+        RMS (pixels) of a random displacement of each outline along its normal, smoothed
+        along the outline by a Gaussian of ``rim_correlation_px`` (the grain's surface
+        roughness). The truth keeps the smooth grain's R (roughness is not roundness) and
+        takes S from the roughened outline (``sphericity``; ``sphericity_smooth`` is the
+        smooth grain's).
+    highlights : int
+        Specular highlights per grain: Gaussian spots of 1.5-4 px std. dev. whose peak
+        moves the grain's level 0.5-1.3 times the contrast towards the background's (past
+        it for the brightest), anywhere in the grain (some reach the rim).
+    background_ramp : float
+        The background (only; not the grains) darkens by this fraction of full scale
+        across the image along a random direction, so the grain-to-background contrast
+        changes across the photo (a backdrop lit from one side).
+    translucent : float
+        Fraction of the contrast lost in a grain's interior (0: opaque); the contrast stays
+        full in a band about 4 px wide inside the rim (light refracted away at the edge),
+        as a translucent quartz grain looks when lit from the front.
     """
     import cv2
     from scipy import ndimage
@@ -412,9 +432,18 @@ def render_photo(grains, positions, shape=(1000, 1400), *, angles=None, blur_px=
     f = supersample
     cover = np.zeros((H, W), np.float32)
     truth = []
+    spots = []
     for k, (g, (px, py)) in enumerate(zip(grains, positions, strict=True)):
         ang = 0.0 if angles is None else float(angles[k])
         gg = g.rotated(ang)
+        s_rough = None
+        if rim_roughness > 0:
+            gg = _roughen(gg, rim_roughness, rim_correlation_px, rng)
+            s_rough = _exact_sphericity(gg.outline)
+        for _ in range(int(highlights)):
+            # a point inside: a random outline point moved towards the centroid
+            q = gg.outline[int(rng.integers(0, len(gg.outline)))] * rng.uniform(0.0, 0.97)
+            spots.append((q[0] + px, -q[1] + py, rng.uniform(1.5, 4.0), rng.uniform(0.5, 1.3)))
         # image coordinates: column = x, row = -y
         xy = np.column_stack([gg.outline[:, 0] + px, -gg.outline[:, 1] + py])
         x0, y0 = np.floor(xy.min(axis=0)).astype(int) - 2
@@ -436,7 +465,9 @@ def render_photo(grains, positions, shape=(1000, 1400), *, angles=None, blur_px=
         np.maximum(sub, lo.astype(np.float32), out=sub)
         border = x0 < 0 or y0 < 0 or x1 > W or y1 > H
         truth.append({"grain": k + 1, "x_px": float(px), "y_px": float(py),
-                      "roundness": g.roundness, "sphericity": g.sphericity,
+                      "roundness": g.roundness,
+                      "sphericity": g.sphericity if s_rough is None else s_rough,
+                      "sphericity_smooth": g.sphericity,
                       "inscribed_radius_px": g.inscribed_radius, "kind": g.kind,
                       "angle_deg": math.degrees(ang), "cut_by_border": bool(border)})
     if blur_px > 0:
@@ -447,7 +478,29 @@ def render_photo(grains, positions, shape=(1000, 1400), *, angles=None, blur_px=
     light = 1.0 + light_gradient * (np.cos(theta) * u + np.sin(theta) * v) \
         - 0.5 * light_gradient * (u * u + v * v)
     bg, fg = (0.8, 0.8 - contrast) if dark_on_light else (0.15, 0.15 + contrast)
-    img = bg + (fg - bg) * cover
+    depth = cover
+    if translucent > 0:
+        # full contrast in a rim band, less inside (distance from the 0.5 coverage line)
+        d_in = ndimage.distance_transform_edt(cover > 0.5)
+        depth = cover * (1.0 - translucent * (1.0 - np.exp(-d_in / 4.0))).astype(np.float32)
+    img = bg + (fg - bg) * depth
+    if background_ramp > 0:
+        phi = rng.uniform(0, 2 * np.pi)
+        ramp = (np.cos(phi) * u + np.sin(phi) * v) / (abs(np.cos(phi)) + abs(np.sin(phi)))
+        sign = -1.0 if dark_on_light else 1.0
+        img = img + sign * background_ramp * (ramp + 0.5) * (1.0 - cover)
+    if spots:
+        hl = np.zeros_like(cover)
+        for x, y, sd, amp in spots:
+            r = int(3 * sd) + 1
+            xi, yi = int(round(x)), int(round(y))
+            sl = (slice(max(yi - r, 0), min(yi + r + 1, H)),
+                  slice(max(xi - r, 0), min(xi + r + 1, W)))
+            ys, xs = np.mgrid[sl]
+            blob = amp * np.exp(-((xs - x) ** 2 + (ys - y) ** 2) / (2 * sd * sd))
+            np.maximum(hl[sl], blob.astype(np.float32), out=hl[sl])
+        # a highlight moves the grain's level towards (and past) the background's
+        img = img + (bg - fg) * hl * cover
     if texture > 0:
         tex = ndimage.gaussian_filter(rng.normal(0.0, 1.0, cover.shape).astype(np.float32), 4.0)
         tex *= texture * contrast / max(float(tex.std()), 1e-12)
@@ -466,9 +519,36 @@ def render_photo(grains, positions, shape=(1000, 1400), *, angles=None, blur_px=
         img = np.clip(img[..., None] * tint, 0, full).astype(img.dtype)
     params = {"shape": list(shape), "blur_px": blur_px, "noise": noise,
               "light_gradient": light_gradient, "dark_on_light": dark_on_light,
-              "shadow": shadow, "texture": texture,
+              "shadow": shadow, "texture": texture, "rim_roughness": rim_roughness,
+              "rim_correlation_px": rim_correlation_px, "highlights": highlights,
+              "background_ramp": background_ramp, "translucent": translucent,
               "bit_depth": bit_depth, "color": color, "contrast": contrast, "seed": seed}
     return Photo(img, truth, params)
+
+
+def _roughen(g: SynthGrain, rms: float, corr: float, rng) -> SynthGrain:
+    """The grain with its outline resampled every 0.25 px and moved along its normal by a
+    smooth random signal of RMS ``rms`` and correlation length ``corr`` (pixels)."""
+    from labkit.shape.contour import resample_closed, smooth_closed
+
+    xy = resample_closed(g.outline, 0.25)
+    n = len(xy)
+    e = np.roll(xy, -1, axis=0) - np.roll(xy, 1, axis=0)
+    nrm = np.column_stack([e[:, 1], -e[:, 0]])
+    nrm /= np.maximum(np.hypot(nrm[:, 0], nrm[:, 1]), 1e-300)[:, None]
+    w = smooth_closed(np.column_stack([rng.normal(0, 1, n), np.zeros(n)]), corr / 0.25)[:, 0]
+    w *= rms / max(float(np.sqrt(np.mean(w * w))), 1e-300)
+    return SynthGrain(xy + w[:, None] * nrm, g.roundness, g.sphericity, g.inscribed_radius,
+                      g.circumscribed_radius, g.corner_radius, g.kind,
+                      dict(g.params, rim_roughness=rms))
+
+
+def _exact_sphericity(xy: np.ndarray) -> float:
+    """S = r_inscribed / r_circumscribed of a polygon, exactly (to the inscribed circle's
+    sub-pixel search tolerance)."""
+    from labkit.shape.geometry import largest_inscribed_circle
+
+    return float(largest_inscribed_circle(xy).r / minimum_enclosing_circle(xy).r)
 
 
 def _offset_inwards(xy: np.ndarray, d: float) -> np.ndarray:
