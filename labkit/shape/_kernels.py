@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["fit_circle_kernel", "mec_kernel"]
+__all__ = ["fit_circle_kernel", "mec_kernel", "window_departure_kernel"]
 
 
 @njit(cache=True)
@@ -95,6 +95,26 @@ def fit_circle_kernel(x, y, iterations, window):
             if m > worst:
                 worst = m
     return a0 + mx, b0 + my, r, worst
+
+
+@njit(cache=True)
+def window_departure_kernel(x, y, half, stride):
+    """Largest distance from its fitted circle of each window of ``2 half + 1``
+    consecutive points of a closed curve, windows centred every ``stride`` points."""
+    n = x.shape[0]
+    m = 2 * half + 1
+    tx = np.empty(m)
+    ty = np.empty(m)
+    out = np.empty((n + stride - 1) // stride)
+    k = 0
+    for c in range(0, n, stride):
+        for j in range(m):
+            q = (c - half + j) % n
+            tx[j] = x[q]
+            ty[j] = y[q]
+        out[k] = fit_circle_kernel(tx, ty, 3, 1)[3]
+        k += 1
+    return out
 
 
 @njit(cache=True)

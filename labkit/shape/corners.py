@@ -40,26 +40,27 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from labkit.shape._kernels import fit_circle_kernel
-from labkit.shape.contour import curvature_closed, smooth_closed
+from labkit.shape._kernels import fit_circle_kernel, window_departure_kernel
+from labkit.shape.contour import curvature_closed
 from labkit.shape.geometry import Circle
 
-__all__ = ["Corner", "corner_circles", "roundness_from_corners",
+__all__ = ["Corner", "corner_circles", "outline_departure", "roundness_from_corners",
            "CURVATURE_SMOOTHING", "CORNER_CURVATURE", "FIT_TOLERANCE", "FIT_TOLERANCE_PX",
            "CORNER_MAX_RADIUS", "CUT_FRACTION"]
 
 #: Gaussian smoothing (std. dev. along the outline) of the curve used to *find* corners,
-#: as a fraction of r_inscribed.
-CURVATURE_SMOOTHING = 0.05
+#: as a fraction of r_inscribed (only where to look: arcs are fitted to the outline; 0.12,
+#: not 0.05, so that 1 px RMS rim roughness does not make a candidate of every bump).
+CURVATURE_SMOOTHING = 0.12
 #: A corner is a convex stretch whose smoothed curvature exceeds this many 1/r_inscribed
 #: (Wadell: corners are sharper than the inscribed circle; a stadium's end is exactly 1).
 CORNER_CURVATURE = 0.75
 #: A corner with more than this fraction of its arc on (or within 2 px of) an artificial
 #: cut is an artefact of the cut and excluded from R.
 CUT_FRACTION = 0.1
-#: Largest distance of a corner's points from its circle, fraction of r_inscribed ...
+#: Floor of the fit tolerance, fraction of r_inscribed ...
 FIT_TOLERANCE = 0.002
-#: ... but not below this many pixels (the noise of a sub-pixel contour).
+#: ... and in pixels (the noise of a sub-pixel contour).
 FIT_TOLERANCE_PX = 0.1
 #: A fitted circle larger than this many r_inscribed is not a corner; between 1 and this
 #: it counts as r_inscribed (Wadell caps corner radii at the inscribed radius).
@@ -81,15 +82,40 @@ TAIL_RADIUS_RATIO = 1.25
 #: before the final fit (1 is the geometric estimate; 1.5 also drops the blurred tangent
 #: transition, chosen on synthetic photos: bias +0.003 at 70 px instead of +0.005).
 TRIM = 1.5
-#: The fit tolerance is at least this many times the outline's roughness (see the code).
-NOISE_FACTOR = 2.0
 #: A corner's arc starts this long on each side of its curvature peak (fraction of r_in).
 MIN_HALF_ARC = 0.04
+#: Half-length (fraction of r_inscribed) of the windows along the outline over which its
+#: departure from a circle is measured (:func:`outline_departure`): long enough to see
+#: roughness and waviness, short enough that on a clean outline most windows lie within
+#: one corner or one side.
+DEPARTURE_SCALE = 0.2
+#: The outline's departure is this quantile of its windows' departures (a low one:
+#: roughness is everywhere, the transitions between corners and sides are not).
+DEPARTURE_QUANTILE = 0.25
+#: A corner's arc is one circle while no point strays from it by more than this many
+#: times the outline's departure at the corner's scale (chosen on the issue-17 benchmark:
+#: 2 leaves real rims cut into corners, 4 starts merging clean corners).
+DEPARTURE_FACTOR = 3.0
+#: Windows are centred every this many points (the departure is a robust statistic).
+DEPARTURE_STRIDE = 4
+#: A corner's scale, the half-length at which its tolerance is read: this many times its
+#: radius of curvature at the peak (about the half-arc of a corner turning 60 deg), kept
+#: between :data:`CORNER_SCALE_MIN` and :data:`CORNER_SCALE_MAX` r_inscribed. Away from
+#: the measured scale the departure is taken to scale as h^2, as the sagitta of a
+#: curvature error does (measuring it at long scales would count a clean outline's
+#: corners and sides; at short ones, the outline is smoothed).
+CORNER_SCALE = 0.5
+CORNER_SCALE_MAX = 0.3
+CORNER_SCALE_MIN = 0.15
+#: A corner must bulge from its chord by at least this many fit tolerances (a short arc
+#: on a rough side fits a circle of almost any radius within the tolerance).
+MIN_SAGITTA = 1.5
 
 
 @dataclass(frozen=True)
 class Corner:
-    """One corner circle: centre (x, y), radius r, and the outline indices it spans."""
+    """One corner circle: centre (x, y), the radius R uses ``r`` (the fitted radius
+    ``r_fit`` capped at r_inscribed), and the outline indices it spans."""
 
     x: float
     y: float
@@ -97,6 +123,9 @@ class Corner:
     start: int
     stop: int
     excluded: bool = False
+    r_fit: float = float("nan")
+    #: the fit tolerance its arc was grown with (pixels)
+    tol: float = float("nan")
 
 
 def _take(xy, lo, hi):
@@ -111,6 +140,55 @@ def _max_residual(pts, w=1):
     cx, cy, r, worst = fit_circle_kernel(np.ascontiguousarray(pts[:, 0]),
                                          np.ascontiguousarray(pts[:, 1]), 4, w)
     return float(worst), Circle(float(cx), float(cy), float(r))
+
+
+def outline_departure(xy: np.ndarray, ds: float, r_in: float,
+                      scale: float = DEPARTURE_SCALE) -> float:
+    """How far the outline departs from a circle over arcs of half-length ``scale r_in``.
+
+    A circle is fitted to every window of the outline of that half-length (centred every
+    :data:`DEPARTURE_STRIDE` points) and the largest distance of the window's points from
+    it is taken; the departure is the :data:`DEPARTURE_QUANTILE` quantile of those.
+
+    Parameters
+    ----------
+    xy : (N, 2) array
+        Equally spaced closed outline, points ``ds`` apart (pixels).
+    ds : float
+        Spacing of the points (pixels).
+    r_in : float
+        Inscribed radius (pixels).
+    scale : float
+        Half-length of the windows, fraction of ``r_in``.
+
+    Returns
+    -------
+    float
+        Departure in pixels (0 when a window would be longer than the outline).
+
+    Notes
+    -----
+    A clean outline departs from a circle only where a corner meets a side, so the low
+    quantile is the contour's noise (about 0.03 px on a synthetic photo at 70 px inscribed
+    radius); surface roughness and the broad waviness of a real rim are everywhere, and
+    raise it (1 px RMS roughness at 70 px: about 0.45 px). Measured in pixels on the
+    outline itself, it scales with the image, so a tolerance taken from it does not change
+    with resolution.
+
+    Examples
+    --------
+    >>> t = np.linspace(0, 2 * np.pi, 1000, endpoint=False)
+    >>> circle = np.column_stack([50 * np.cos(t), 50 * np.sin(t)])
+    >>> outline_departure(circle, 2 * np.pi * 50 / 1000, 50.0) < 1e-9
+    True
+    """
+    n = len(xy)
+    half = max(int(round(scale * r_in / ds)), 2)
+    if 2 * half + 1 > n:
+        return 0.0
+    d = window_departure_kernel(np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1]),
+                                half, DEPARTURE_STRIDE)
+    return float(np.quantile(d, DEPARTURE_QUANTILE))
 
 
 def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
@@ -135,7 +213,25 @@ def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
     Returns
     -------
     list of Corner
-        In order along the outline.
+        In order along the outline; ``r`` is the radius R uses (capped at ``r_in``),
+        ``r_fit`` the fitted one.
+
+    Notes
+    -----
+    A corner's arc grows from its curvature peak while none of its points is farther from
+    the fitted circle than
+
+    tol = max(floor, F d (h / h_0)^2),
+
+    where d is the outline's own departure from a circle over half-length
+    h_0 = DEPARTURE_SCALE r_in (:func:`outline_departure`), F = DEPARTURE_FACTOR,
+    h = CORNER_SCALE / kappa_peak (kept within CORNER_SCALE_MIN and CORNER_SCALE_MAX r_in) the
+    corner's scale, and floor = max(FIT_TOLERANCE r_in, noise). A clean outline keeps the
+    floor; roughness and the waviness of a real rim widen the tolerance in proportion to
+    themselves, so they are not cut into corners, and R does not change with resolution.
+    An arc whose fitted circle exceeds CORNER_MAX_RADIUS r_in, lies outside the outline or
+    bulges from its chord by less than MIN_SAGITTA tolerances is not a corner; the same
+    radius and side limits hold for two corners merged into one.
     """
     n = len(xy)
     kap = curvature_closed(xy, CURVATURE_SMOOTHING * r_in / ds, ds)
@@ -143,17 +239,8 @@ def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
     left, right = np.roll(kap, 1), np.roll(kap, -1)
     cand = np.nonzero((kap > thr) & (kap >= left) & (kap > right))[0]
     cand = cand[np.argsort(-kap[cand])]
-    tol = max(FIT_TOLERANCE * r_in, FIT_TOLERANCE_PX if noise is None else noise)
-    if NOISE_FACTOR > 0:
-        # a rough outline (textured grain, poor edge) widens the tolerance: its roughness is
-        # the robust spread of its distance from the corner-finding curve
-        # (on the flatter stretches, where smoothing does not move a clean outline)
-        sm = smooth_closed(xy, CURVATURE_SMOOTHING * r_in / ds)
-        d = np.hypot(*(xy - sm).T)
-        flat = np.abs(kap) < 0.5 / r_in
-        if flat.sum() > 0.2 * n:
-            d = d[flat]
-        tol = max(tol, NOISE_FACTOR * 1.4826 * float(np.median(d)))
+    floor = max(FIT_TOLERANCE * r_in, FIT_TOLERANCE_PX if noise is None else noise)
+    dep = DEPARTURE_FACTOR * outline_departure(xy, ds, r_in) if len(cand) else 0.0
     taken = np.zeros(n, bool)
     m0 = max(int(np.ceil(MIN_HALF_ARC * r_in / ds)), 2)
     w = max(int(round(max(RESIDUAL_WINDOW * r_in, RESIDUAL_WINDOW_PX) / ds)), 1)
@@ -169,6 +256,10 @@ def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
             hi -= 1
         if hi - lo < 4:
             continue
+        # the tolerance is read at the corner's own scale, fixed while its arc grows (a
+        # tolerance growing with the arc would let it run on along the sides)
+        h = min(max(CORNER_SCALE / (kap[c] * r_in), CORNER_SCALE_MIN), CORNER_SCALE_MAX)
+        tol = max(floor, dep * (h / DEPARTURE_SCALE) ** 2)
         res, circ = _max_residual(_take(xy, lo, hi), w)
         step_l = step_r = max((hi - lo) // 4, 1)
         grow_l = grow_r = True
@@ -207,14 +298,10 @@ def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
             k = int(round(TRIM * np.sqrt(2.0 * circ.r * tol) / ds))
             if hi - lo - 2 * k >= 6:
                 _, circ = _max_residual(_take(xy, lo + k, hi - k), 1)
-        if circ.r > CORNER_MAX_RADIUS * r_in:
-            continue
-        # the circle must lie on the inner side of the outline (a convex corner)
-        mid = xy[c]
-        nrm = np.array([-(xy[(c + 1) % n, 1] - xy[c - 1, 1]), xy[(c + 1) % n, 0] - xy[c - 1, 0]])
-        if np.dot([circ.x - mid[0], circ.y - mid[1]], nrm) <= 0:
-            continue
         idx = np.arange(lo, hi + 1) % n
+        if (circ.r > CORNER_MAX_RADIUS * r_in or not _inside(xy, c, circ)
+                or _sagitta(_take(xy, lo, hi)) < MIN_SAGITTA * tol):
+            continue
         taken[idx] = True
         excluded = False
         if cut is not None:
@@ -223,10 +310,30 @@ def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
             # up to the cut only touches it at its ends (a split disc's round side: 2-3 %)
             excluded = float(cut[idx].mean()) > CUT_FRACTION
         corners.append(Corner(circ.x, circ.y, min(circ.r, r_in), int(lo % n), int(hi % n),
-                              excluded))
+                              excluded, circ.r, tol))
     corners.sort(key=lambda k: k.start)
-    corners = _merge_adjacent(xy, corners, tol, w, cut, m0)
+    corners = _merge_adjacent(xy, corners, w, r_in)
     return _drop_fragments(corners, n, ds)
+
+
+def _sagitta(pts):
+    """Largest distance of an arc's points from the chord through its ends."""
+    a, b = pts[0], pts[-1]
+    ch = b - a
+    L = float(np.hypot(*ch))
+    if L < 1e-12:
+        return float(np.hypot(*(pts - a).T).max())
+    return float(np.abs(ch[0] * (pts[:, 1] - a[1]) - ch[1] * (pts[:, 0] - a[0])).max() / L)
+
+
+def _inside(xy, c, circ):
+    """Whether the circle lies on the inner side of the outline at point ``c`` (a convex
+    corner)."""
+    n = len(xy)
+    c %= n
+    mid = xy[c]
+    nrm = np.array([-(xy[(c + 1) % n, 1] - xy[c - 1, 1]), xy[(c + 1) % n, 0] - xy[c - 1, 0]])
+    return bool(np.dot([circ.x - mid[0], circ.y - mid[1]], nrm) > 0)
 
 
 def _drop_fragments(corners, n, ds):
@@ -253,8 +360,9 @@ def _drop_fragments(corners, n, ds):
     return keep
 
 
-def _merge_adjacent(xy, corners, tol, w, cut, m0):
-    """Join neighbouring corners that one circle fits (an arc split by noise)."""
+def _merge_adjacent(xy, corners, w, r_in):
+    """Join neighbouring corners that one circle fits (an arc split by noise), when that
+    circle is still a corner (at most :data:`CORNER_MAX_RADIUS` r_in, on the inner side)."""
     n = len(xy)
     changed = True
     while changed and len(corners) > 1:
@@ -271,10 +379,13 @@ def _merge_adjacent(xy, corners, tol, w, cut, m0):
             if hi - lo + 1 >= n:
                 continue
             res, c = _max_residual(_take(xy, lo, hi), w)
+            tol = max(a.tol, b.tol)
             if res > MERGE_TOLERANCE * tol:
                 continue
-            excluded = a.excluded or b.excluded
-            merged = Corner(c.x, c.y, c.r, a.start, b.stop, excluded)
+            # the merged arc is a new corner: the same limits as a grown one
+            if c.r > CORNER_MAX_RADIUS * r_in or not _inside(xy, (lo + hi) // 2, c):
+                continue
+            merged = Corner(c.x, c.y, min(c.r, r_in), a.start, b.stop, a.excluded, c.r, tol)
             keep = [k for j, k in enumerate(corners) if j not in (i, (i + 1) % len(corners))]
             corners = sorted(keep + [merged], key=lambda k: k.start)
             changed = True
