@@ -7,9 +7,12 @@ Steps (:func:`segment_image`):
 3. illumination: a quadratic surface is fitted to the background pixels and divided out;
    the image is then rescaled to a *grain field* f, 0 on the background and 1 in the
    grains;
-4. mask f > 1/2 (after a Gaussian of :data:`DENOISE_PX`), holes filled; components under
-   the minimum size are specks, components touching the image border are excluded
-   (both counted);
+4. mask: the connected regions of f > :data:`GROW_LEVEL` that reach f > 1/2 somewhere
+   (hysteresis, after a Gaussian of :data:`DENOISE_PX`), holes filled, so a grain dimmer
+   than the photo's typical one, or one with dark texture, is found whole; components
+   under the minimum size are specks, components touching the image border are excluded
+   (both counted; a warning when specks hold more than :data:`SPECK_WARN_FRACTION` of the
+   foreground);
 5. touching grains: a component that is not convex enough is split by a distance-transform
    watershed; two parts stay one grain unless the neck between them is narrower than
    :data:`NECK_RATIO` of the smaller part's inscribed radius;
@@ -17,8 +20,10 @@ Steps (:func:`segment_image`):
    ring round the grain and the grain's own level next to each edge point (its interior
    carried outwards by a normalised Gaussian convolution, so mottled or unevenly coloured
    grains keep their edges), whose 1/2 iso-line
-   (:func:`labkit.shape.contour.contour_from_field`) is the sub-pixel outline; outline
-   points on a watershed cut are flagged.
+   (:func:`labkit.shape.contour.contour_from_field`) is the sub-pixel outline; the
+   grain's closed interior is lifted to the grain level first, so texture and highlights
+   at the rim do not bite into it (:data:`CLOSE_FRACTION`); outline points on a watershed
+   cut are flagged.
 """
 
 from __future__ import annotations
@@ -47,6 +52,22 @@ MIN_GRAIN_PX = 300
 #: Components with solidity (area / convex-hull area) above this are not tested for
 #: splitting.
 SOLIDITY_SPLIT = 0.96
+#: A grain is a connected region of the grain field above this level that reaches 1/2
+#: somewhere (hysteresis): a grain dimmer than the photo's typical one, or a textured
+#: one, is found whole instead of as fragments or not at all.
+GROW_LEVEL = 0.3
+#: Rim texture (dark patches, highlights) must not bite into the outline: the grain's own
+#: region (local field above 1/2) is closed by a disc of this fraction of its equivalent
+#: radius (at least :data:`CLOSE_MIN_PX`) and its interior, more than
+#: :data:`EDGE_KEEP_PX` from that closed boundary, is set to the grain level; the
+#: sub-pixel edge is still read on the field's own ramp.
+CLOSE_FRACTION = 0.08
+CLOSE_MIN_PX = 2
+EDGE_KEEP_PX = 2
+#: Warn when specks (components under the minimum size) hold more than this fraction of
+#: the foreground pixels, or when watershed splits leave fragments: the photo is probably
+#: not segmented as it should be.
+SPECK_WARN_FRACTION = 0.05
 
 
 @dataclass(frozen=True, eq=False)
@@ -74,6 +95,10 @@ class Segmentation:
     #: (reason, x, y, width, height) in pixels of each component left out ("border"; specks
     #: are only counted)
     excluded: tuple = ()
+    #: what a person should check (a large share of the foreground in specks)
+    warnings: tuple = ()
+    #: fraction of the foreground pixels in specks
+    speck_fraction: float = 0.0
 
 
 def to_gray(image: np.ndarray) -> np.ndarray:
@@ -243,23 +268,31 @@ def segment_image(image: np.ndarray, *, min_grain_px: int = MIN_GRAIN_PX,
     import cv2
 
     fs = cv2.GaussianBlur(f, (0, 0), DENOISE_PX, borderType=cv2.BORDER_REPLICATE)
-    raw = (fs > 0.5).astype(np.uint8)
+    # hysteresis: components above GROW_LEVEL, kept when they reach 1/2 somewhere
+    raw = (fs > GROW_LEVEL).astype(np.uint8)
     n, lab, stats, _ = cv2.connectedComponentsWithStats(raw, connectivity=8, ltype=cv2.CV_32S)
+    strong = np.bincount(lab[fs > 0.5], minlength=n) > 0
     H, W = raw.shape
-    grains, n_border, n_speck, excluded = [], 0, 0, []
+    grains, n_border, n_speck, excluded, speck_px = [], 0, 0, [], 0
     labels = np.zeros((H, W), np.int32)
     next_label = 1
     parts = []
+    fg_px = 0
     for k in range(1, n):
+        if not strong[k]:
+            continue
         x0, y0, w0, h0, a0 = (int(v) for v in stats[k])
+        fg_px += a0
         if a0 < min_grain_px // 4:  # a speck even with holes filled: skip the work
             n_speck += 1
+            speck_px += a0
             continue
         sl = (slice(y0, y0 + h0), slice(x0, x0 + w0))
         own = ndimage.binary_fill_holes(lab[sl] == k)
         area = int(own.sum())
         if area < min_grain_px:
             n_speck += 1
+            speck_px += a0
             continue
         if sl[0].start == 0 or sl[1].start == 0 or sl[0].stop == H or sl[1].stop == W:
             n_border += 1
@@ -300,6 +333,7 @@ def segment_image(image: np.ndarray, *, min_grain_px: int = MIN_GRAIN_PX,
             local = np.where(w > 0.02, v / np.maximum(w, 1e-6), fg)
             local = np.clip(local, bg + 0.25 * (fg - bg), None)
             fld = np.where(near & ~other, (fscrop - bg) / (local - bg), 0.0)
+            fld = np.where(near & ~other, _fill_rim_bites(fld, own), 0.0)
             level = 0.5
         else:
             fld = np.where(near & ~other, fscrop, 0.0)
@@ -309,7 +343,36 @@ def segment_image(image: np.ndarray, *, min_grain_px: int = MIN_GRAIN_PX,
         rr, cc = np.unravel_index(int(np.argmax(edt)), edt.shape)
         grains.append(GrainRegion(fld, level, (r0, c0), cut, (float(c0 + cc), -float(r0 + rr)),
                                   was_split, area))
-    return Segmentation(grains, polarity, n_border, n_speck, labels, tuple(excluded))
+    warnings = []
+    if fg_px and speck_px > SPECK_WARN_FRACTION * fg_px:
+        warnings.append(f"{100 * speck_px / fg_px:.0f} % of the foreground ({n_speck} specks "
+                        f"under {min_grain_px} px) is too small to measure: grains may be "
+                        f"breaking up (low contrast, texture) or the minimum size is too big")
+    return Segmentation(grains, polarity, n_border, n_speck, labels, tuple(excluded),
+                        tuple(warnings), speck_px / max(fg_px, 1))
+
+
+def _fill_rim_bites(fld: np.ndarray, own: np.ndarray) -> np.ndarray:
+    """The local field with the grain's interior set to at least 1: the interior of the
+    closed, hole-filled region above 1/2, minus a band of :data:`EDGE_KEEP_PX` at its
+    boundary (where the edge's own ramp gives the sub-pixel outline)."""
+    import cv2
+
+    r_eq = float(np.sqrt(own.sum() / np.pi))
+    rc = max(CLOSE_MIN_PX, int(round(CLOSE_FRACTION * r_eq)))
+    b = (fld > 0.5).astype(np.uint8)
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(b, connectivity=8, ltype=cv2.CV_32S)
+    if n < 2:
+        return fld
+    k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    pad = rc + 1
+    reg = np.pad((lab == k).astype(np.uint8), pad)
+    reg = cv2.morphologyEx(reg, cv2.MORPH_CLOSE, _disk(rc))
+    # holes filled: the outer contours drawn filled (faster than a flood fill from outside)
+    cnts, _ = cv2.findContours(reg, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    reg = cv2.drawContours(np.zeros_like(reg), cnts, -1, 1, cv2.FILLED)[pad:-pad, pad:-pad]
+    inner = _erode(reg, EDGE_KEEP_PX)
+    return np.where(inner, np.maximum(fld, 1.0), fld)
 
 
 def _disk(r: int):
