@@ -6,16 +6,17 @@ inscribed radius. It differs where that method is known to be weak:
 
 * the outline is a closed curve smoothed along its arc length (no seam, no polar
   r(theta) assumption);
-* every tolerance is relative to the grain's inscribed radius, with a floor of a small
-  fraction of a pixel for the image noise, so R does not change with resolution;
+* the fit tolerance follows the outline's own measured departure from a circle at the
+  corner's scale (:func:`outline_departure`), with a floor relative to the grain's
+  inscribed radius, so roughness and the waviness of a real rim are not cut into corners
+  and R does not change with resolution (issue 17);
 * a corner's extent is found by growing its arc from the curvature peak, on each side
   independently, while the points stay within a tolerance of one circle (so a corner
   that is a whole half circle, as at a stadium's end, is found whole, and a corner is not
   merged with the straight sides next to it);
 * a corner circle may reach, and is capped at, the inscribed radius (a disc gives R = 1);
 * the outline is smoothed at a fraction of the grain's size before corners are sought
-  (surface roughness and texture are the third scale of shape, not corners), and the
-  fit tolerance widens with the outline's measured roughness;
+  (surface roughness and texture are the third scale of shape, not corners);
 * the grown arc's ends, where the tangent sides leave the circle by less than the
   tolerance, are trimmed before the final fit, which removes the radius bias of a
   tolerance-based fit; arcs split by one noisy point are merged, slivers dropped;
@@ -58,10 +59,12 @@ CORNER_CURVATURE = 0.75
 #: A corner with more than this fraction of its arc on (or within 2 px of) an artificial
 #: cut is an artefact of the cut and excluded from R.
 CUT_FRACTION = 0.1
-#: Floor of the fit tolerance, fraction of r_inscribed ...
-FIT_TOLERANCE = 0.002
-#: ... and in pixels (the noise of a sub-pixel contour).
-FIT_TOLERANCE_PX = 0.1
+#: Floor of the fit tolerance, fraction of r_inscribed (relative only: the contour's
+#: pixel noise is in the measured departure, and a pixel floor would make R depend on
+#: resolution; 0.004 keeps clean outlines at mean |R err| 0.003 at 70 px) ...
+FIT_TOLERANCE = 0.004
+#: ... and in pixels: none by default (a caller's ``noise`` replaces it).
+FIT_TOLERANCE_PX = 0.0
 #: A fitted circle larger than this many r_inscribed is not a corner; between 1 and this
 #: it counts as r_inscribed (Wadell caps corner radii at the inscribed radius).
 CORNER_MAX_RADIUS = 1.08
@@ -105,6 +108,9 @@ DEPARTURE_STRIDE = 4
 #: curvature error does (measuring it at long scales would count a clean outline's
 #: corners and sides; at short ones, the outline is smoothed).
 CORNER_SCALE = 0.5
+DEPARTURE_EXPONENT = 2.0
+#: (0.4 reads the coins 0.05 rounder but merges the corners of textured hexagons of
+#: R 0.7, whose outline is within 3 px of a circle at 70 px.)
 CORNER_SCALE_MAX = 0.3
 CORNER_SCALE_MIN = 0.15
 #: A corner must bulge from its chord by at least this many fit tolerances (a short arc
@@ -192,7 +198,7 @@ def outline_departure(xy: np.ndarray, ds: float, r_in: float,
 
 
 def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
-                   noise: float | None = None) -> list[Corner]:
+                   noise: float | None = None, departure: float | None = None) -> list[Corner]:
     """Corner circles of an equally spaced, lightly smoothed closed outline.
 
     Parameters
@@ -209,6 +215,8 @@ def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
     noise : float, optional
         Noise of the outline in its units (pixels): the floor of the fit tolerance
         (default :data:`FIT_TOLERANCE_PX`).
+    departure : float, optional
+        :func:`outline_departure` of ``xy`` (pixels), when the caller has it already.
 
     Returns
     -------
@@ -240,7 +248,9 @@ def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
     cand = np.nonzero((kap > thr) & (kap >= left) & (kap > right))[0]
     cand = cand[np.argsort(-kap[cand])]
     floor = max(FIT_TOLERANCE * r_in, FIT_TOLERANCE_PX if noise is None else noise)
-    dep = DEPARTURE_FACTOR * outline_departure(xy, ds, r_in) if len(cand) else 0.0
+    if departure is None:
+        departure = outline_departure(xy, ds, r_in) if len(cand) else 0.0
+    dep = DEPARTURE_FACTOR * departure
     taken = np.zeros(n, bool)
     m0 = max(int(np.ceil(MIN_HALF_ARC * r_in / ds)), 2)
     w = max(int(round(max(RESIDUAL_WINDOW * r_in, RESIDUAL_WINDOW_PX) / ds)), 1)
@@ -259,7 +269,7 @@ def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
         # the tolerance is read at the corner's own scale, fixed while its arc grows (a
         # tolerance growing with the arc would let it run on along the sides)
         h = min(max(CORNER_SCALE / (kap[c] * r_in), CORNER_SCALE_MIN), CORNER_SCALE_MAX)
-        tol = max(floor, dep * (h / DEPARTURE_SCALE) ** 2)
+        tol = max(floor, dep * (h / DEPARTURE_SCALE) ** DEPARTURE_EXPONENT)
         res, circ = _max_residual(_take(xy, lo, hi), w)
         step_l = step_r = max((hi - lo) // 4, 1)
         grow_l = grow_r = True

@@ -1,6 +1,9 @@
 """Annotated photos for a person to check the machine: each grain's outline (green), its
 inscribed circle (blue), its circumscribed circle (red) and its corner circles (yellow;
-corners excluded next to a watershed cut in gray), with the grain number, R and S.
+corners excluded next to a watershed cut in gray) at the radii R uses, with the grain
+number, R and S. A grain with a quality flag (rough, low contrast, split, touching; see
+``labkit.shape.measure.QUALITY_FLAGS``) has its outline drawn in orange and its flags
+after the label.
 
 Drawn with OpenCV (fast enough to annotate every photo of a large folder); coordinates are
 drawn at 1/16 pixel precision.
@@ -56,7 +59,9 @@ def annotate_image(image: np.ndarray, grains, max_side: int = 1600, excluded=())
             continue
         xy = geo.outline * scale
         pts = np.column_stack([np.round(xy[:, 0] * _F), np.round(-xy[:, 1] * _F)]).astype(np.int32)
-        cv2.polylines(canvas, [pts], True, (60, 200, 60), lw, cv2.LINE_AA, _SHIFT)
+        flagged = getattr(gr, "quality", "ok") != "ok"
+        cv2.polylines(canvas, [pts], True, (0, 140, 255) if flagged else (60, 200, 60), lw,
+                      cv2.LINE_AA, _SHIFT)
         for circ, color in ((geo.inscribed, (230, 120, 30)), (geo.circumscribed, (40, 40, 220))):
             cv2.circle(canvas, _pt(circ.x * scale, circ.y * scale), int(round(circ.r * scale * _F)),
                        color, lw, cv2.LINE_AA, _SHIFT)
@@ -65,6 +70,8 @@ def annotate_image(image: np.ndarray, grains, max_side: int = 1600, excluded=())
             cv2.circle(canvas, _pt(c.x * scale, c.y * scale), int(round(c.r * scale * _F)),
                        color, max(1, lw - 1), cv2.LINE_AA, _SHIFT)
         label = f"{gr.grain}: R {gr.roundness:.2f} S {gr.sphericity:.2f}"
+        if flagged:
+            label += f" [{gr.quality.replace(';', ', ')}]"
         x = int(gr.centroid_x_px * scale - 60 * max(scale, 0.5))
         y = int((gr.centroid_y_px - gr.circumscribed_radius_mm * gr.px_per_mm) * scale) - 6
         cv2.putText(canvas, label, (max(x, 2), max(y, 14)), cv2.FONT_HERSHEY_SIMPLEX,

@@ -26,7 +26,7 @@ import numpy as np
 from labkit.errors import InputError
 from labkit.shape.chart import chart_cell
 from labkit.shape.contour import contour_from_field, orient_ccw, resample_closed, smooth_closed
-from labkit.shape.corners import Corner, corner_circles, roundness_from_corners
+from labkit.shape.corners import Corner, corner_circles, outline_departure, roundness_from_corners
 from labkit.shape.geometry import (
     Circle,
     largest_inscribed_circle,
@@ -38,6 +38,7 @@ from labkit.shape.geometry import (
 )
 
 __all__ = ["GrainResult", "GrainGeometry", "ImageResult", "CSV_FIELDS", "measure_contour",
+           "quality_flag", "QUALITY_FLAGS",
            "measure_image", "measure_mask",
            "measure_outline", "OUTLINE_SMOOTHING", "OUTLINE_SMOOTHING_PX"]
 
@@ -53,6 +54,20 @@ MASK_BLUR_PX = 1.5
 MASK_NOISE_PX = 0.35
 #: Points per equivalent radius when the outline is resampled along its length.
 POINTS_PER_RADIUS = 160
+#: Quality flags (``quality`` in grains.csv; "ok" when none applies). A rim departing from
+#: a circle over +/- 0.2 r_inscribed by more than this fraction of r_inscribed is "rough"
+#: (clean synthetic grains 0.0005, coins 0.0015-0.003, 1 px RMS roughness at 70 px
+#: 0.006: R reads there with errors of about 0.05 instead of 0.002) ...
+ROUGH_DEPARTURE = 0.004
+#: ... a grain whose contrast is below this many times the background noise, or below
+#: :data:`LOW_CONTRAST_RELATIVE` of the photo's typical grain's, is "low contrast" (its
+#: edge is placed less surely) ...
+LOW_CONTRAST_CNR = 10.0
+LOW_CONTRAST_RELATIVE = 0.4
+#: ... a grain cut from a touching group by the watershed is "split" (its corners on the
+#: cut are excluded from R, its S is that of the cut outline), and one with another grain
+#: within 2 px "touching" (its outline there may follow the neighbour's shadow or edge).
+QUALITY_FLAGS = ("rough", "low contrast", "split", "touching")
 
 
 @dataclass(frozen=True, eq=False)
@@ -93,6 +108,15 @@ class GrainResult:
     corners: int
     corners_excluded: int
     split: bool
+    #: departure of the rim from a circle over +/- 0.2 r_inscribed, fraction of
+    #: r_inscribed (:func:`labkit.shape.corners.outline_departure`)
+    rim_departure: float = float("nan")
+    #: grain-to-background contrast, fraction of the photo's typical grain's
+    contrast: float = float("nan")
+    contrast_noise_ratio: float = float("nan")
+    touching: bool = False
+    #: "ok", or the flags of :data:`QUALITY_FLAGS` that apply, joined by ";"
+    quality: str = "ok"
     geometry: GrainGeometry | None = field(default=None, compare=False, repr=False)
 
     def row(self) -> dict:
@@ -105,7 +129,10 @@ CSV_FIELDS = [f.name for f in dataclasses.fields(GrainResult) if f.name != "geom
 
 def measure_contour(xy_px: np.ndarray, px_per_mm: float, *, sample: str = "", image: str = "",
                     grain: int = 1, cut=None, split: bool = False,
-                    seed_xy=None, noise_px: float | None = None) -> GrainResult:
+                    seed_xy=None, noise_px: float | None = None,
+                    contrast: float = float("nan"),
+                    contrast_noise_ratio: float = float("nan"),
+                    touching: bool = False) -> GrainResult:
     """Measure one closed outline given in pixels (x right, y up: x = column, y = -row).
 
     Parameters
@@ -121,9 +148,13 @@ def measure_contour(xy_px: np.ndarray, px_per_mm: float, *, sample: str = "", im
         A point deep inside (e.g. the distance-transform maximum), to seed the inscribed
         circle.
     noise_px : float, optional
-        Noise of the contour in pixels: the floor of the corner-fit tolerance (default
-        :data:`labkit.shape.corners.FIT_TOLERANCE_PX`, right for a gray-level contour; a
-        binary mask's staircase needs about 0.4).
+        Noise of the contour in pixels: a floor of the corner-fit tolerance (default none
+        beyond :data:`labkit.shape.corners.FIT_TOLERANCE` r_inscribed; the outline's own
+        measured departure from a circle covers a gray-level contour's noise; a binary
+        mask's staircase needs about 0.4).
+    contrast, contrast_noise_ratio, touching
+        What segmentation measured (:class:`labkit.shape.segment.GrainRegion`), for the
+        quality flag.
     """
     raw = np.asarray(xy_px, float)
     if cut is not None:
@@ -143,7 +174,8 @@ def measure_contour(xy_px: np.ndarray, px_per_mm: float, *, sample: str = "", im
     c_r = c1 if sigma <= OUTLINE_SMOOTHING_PX else smooth_closed(pts, sigma / ds)
     ins = largest_inscribed_circle(c1, seed_xy=None if seed_xy is None else [seed_xy])
     circ = minimum_enclosing_circle(c1)
-    corners = corner_circles(c_r, ds, ins.r, cut=cut_rs, noise=noise_px)
+    dep = outline_departure(c_r, ds, ins.r)
+    corners = corner_circles(c_r, ds, ins.r, cut=cut_rs, noise=noise_px, departure=dep)
     R = roundness_from_corners(corners, ins.r)
     area = polygon_area(c1)
     perim = polygon_perimeter(c1)
@@ -167,8 +199,36 @@ def measure_contour(xy_px: np.ndarray, px_per_mm: float, *, sample: str = "", im
         corners=sum(not c.excluded for c in corners),
         corners_excluded=sum(c.excluded for c in corners),
         split=bool(split),
+        rim_departure=dep / ins.r, contrast=float(contrast),
+        contrast_noise_ratio=float(contrast_noise_ratio), touching=bool(touching),
+        quality=quality_flag(dep / ins.r, contrast, contrast_noise_ratio, split, touching),
         geometry=GrainGeometry(c1, ins, circ, tuple(corners)),
     )
+
+
+def quality_flag(rim_departure: float, contrast: float, contrast_noise_ratio: float,
+                 split: bool, touching: bool) -> str:
+    """The ``quality`` column: "ok", or the flags that apply, joined by ";".
+
+    NaN measures (a mask has no contrast) raise no flag.
+
+    Examples
+    --------
+    >>> quality_flag(0.0005, 1.0, 90.0, False, False)
+    'ok'
+    >>> quality_flag(0.006, 0.3, 90.0, True, True)
+    'rough;low contrast;split'
+    """
+    flags = []
+    if rim_departure > ROUGH_DEPARTURE:
+        flags.append("rough")
+    if contrast < LOW_CONTRAST_RELATIVE or contrast_noise_ratio < LOW_CONTRAST_CNR:
+        flags.append("low contrast")
+    if split:
+        flags.append("split")
+    elif touching:
+        flags.append("touching")
+    return ";".join(flags) or "ok"
 
 
 def _resample_with_flags(raw, ds, flags):
@@ -309,6 +369,8 @@ class ImageResult:
     failed_grains: int = 0
     #: (reason, x, y, width, height) of components left out (see Segmentation.excluded)
     excluded: tuple = ()
+    #: what a person should check (see Segmentation.warnings)
+    warnings: tuple = ()
 
 
 def measure_image(image, px_per_mm: float, *, sample: str = "", image_name: str = "",
@@ -348,8 +410,10 @@ def measure_image(image, px_per_mm: float, *, sample: str = "", image_name: str 
         try:
             out.append(measure_contour(xy, px_per_mm, sample=sample, image=image_name,
                                        grain=len(out) + 1, cut=cut, split=reg.split,
-                                       seed_xy=reg.seed_xy))
+                                       seed_xy=reg.seed_xy, contrast=reg.contrast,
+                                       contrast_noise_ratio=reg.contrast_noise_ratio,
+                                       touching=reg.touching))
         except (ValueError, FloatingPointError, np.linalg.LinAlgError):
             failed += 1
     return ImageResult(out, seg.polarity, seg.excluded_border, seg.excluded_specks, failed,
-                       seg.excluded)
+                       seg.excluded, seg.warnings)

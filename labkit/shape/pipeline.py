@@ -140,7 +140,8 @@ def _work(task):
         out["note"] = {"sample": sample, "image": Path(path).name, "polarity": res.polarity,
                        "grains": len(res.grains), "excluded_border": res.excluded_border,
                        "excluded_specks": res.excluded_specks,
-                       "failed_grains": res.failed_grains}
+                       "failed_grains": res.failed_grains,
+                       "warnings": list(res.warnings)}
         if fig_path is not None:
             save_annotated(fig_path, img, res.grains, excluded=res.excluded)
             out["figure"] = str(fig_path)
@@ -300,8 +301,10 @@ def summarize(run: ShapeRun) -> list[dict]:
         row["split_grains"] = sum(bool(g["split"]) for g in gs)
         row["failed_files"] = len(fails)
         row["failures"] = "; ".join(f["image"] or "(folder)" for f in fails)
-        row["warning"] = (f"n = {len(gs)} < {MIN_GRAINS_PER_SAMPLE} grains: the mean is not "
-                          f"yet stable (thesis Section 4)" if len(gs) < MIN_GRAINS_PER_SAMPLE
-                          else "")
+        row["flagged_grains"] = sum(g.get("quality", "ok") != "ok" for g in gs)
+        warn = [f"n = {len(gs)} < {MIN_GRAINS_PER_SAMPLE} grains: the mean is not yet stable "
+                f"(thesis Section 4)"] if len(gs) < MIN_GRAINS_PER_SAMPLE else []
+        warn += [f"{n['image']}: {w}" for n in notes for w in n.get("warnings", ())]
+        row["warning"] = "; ".join(warn)
         rows.append(row)
     return rows

@@ -81,6 +81,13 @@ class GrainRegion:
     seed_xy: tuple[float, float]
     split: bool
     area_px: int
+    #: grain level minus background level in the grain field (1 for the photo's typical
+    #: grain)
+    contrast: float = float("nan")
+    #: that contrast over the robust noise (1.4826 MAD) of the background round the grain
+    contrast_noise_ratio: float = float("nan")
+    #: another grain lies within 2 px (a split grain always does)
+    touching: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -323,6 +330,9 @@ def segment_image(image: np.ndarray, *, min_grain_px: int = MIN_GRAIN_PX,
         fg = float(np.median(fcrop[inner])) if inner.sum() > 10 else 1.0
         ring = _dilate(own, 8) & ~near & ~_dilate(L > 0, 3)
         bg = float(np.median(fcrop[ring])) if ring.sum() > 10 else 0.0
+        noise = (1.4826 * float(np.median(np.abs(fcrop[ring] - bg)))
+                 if ring.sum() > 10 else float("nan"))
+        touching = bool((_dilate(own, 2) & other).any())
         if LOCAL_LEVEL_PX > 0 and inner.sum() > 10:
             # the grain's own level next to each edge point (texture, uneven colour): the
             # interior's level carried outwards by normalised convolution, so the edge is
@@ -342,7 +352,9 @@ def segment_image(image: np.ndarray, *, min_grain_px: int = MIN_GRAIN_PX,
         edt = cv2.distanceTransform(own.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
         rr, cc = np.unravel_index(int(np.argmax(edt)), edt.shape)
         grains.append(GrainRegion(fld, level, (r0, c0), cut, (float(c0 + cc), -float(r0 + rr)),
-                                  was_split, area))
+                                  was_split, area, fg - bg,
+                                  (fg - bg) / noise if noise > 0 else float("inf"),
+                                  touching or was_split))
     warnings = []
     if fg_px and speck_px > SPECK_WARN_FRACTION * fg_px:
         warnings.append(f"{100 * speck_px / fg_px:.0f} % of the foreground ({n_speck} specks "
