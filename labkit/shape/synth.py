@@ -412,9 +412,10 @@ def render_photo(grains, positions, shape=(1000, 1400), *, angles=None, blur_px=
         takes S from the roughened outline (``sphericity``; ``sphericity_smooth`` is the
         smooth grain's).
     highlights : int
-        Specular highlights per grain: Gaussian spots of 1.5-4 px std. dev. whose peak
-        moves the grain's level 0.5-1.3 times the contrast towards the background's (past
-        it for the brightest), anywhere in the grain (some reach the rim).
+        Specular highlights per grain: Gaussian spots of 1.5-4 px std. dev., anywhere in
+        the grain (some reach the rim), whose peak brightens the grain by 0.5-1.3 times
+        the contrast (on a dark grain on a light background: up to and past the
+        background's level, so they can bite into the outline).
     background_ramp : float
         The background (only; not the grains) darkens by this fraction of full scale
         across the image along a random direction, so the grain-to-background contrast
@@ -499,8 +500,8 @@ def render_photo(grains, positions, shape=(1000, 1400), *, angles=None, blur_px=
             ys, xs = np.mgrid[sl]
             blob = amp * np.exp(-((xs - x) ** 2 + (ys - y) ** 2) / (2 * sd * sd))
             np.maximum(hl[sl], blob.astype(np.float32), out=hl[sl])
-        # a highlight moves the grain's level towards (and past) the background's
-        img = img + (bg - fg) * hl * cover
+        # a highlight brightens: on a dark grain, towards (and past) the background
+        img = img + abs(bg - fg) * hl * cover
     if texture > 0:
         tex = ndimage.gaussian_filter(rng.normal(0.0, 1.0, cover.shape).astype(np.float32), 4.0)
         tex *= texture * contrast / max(float(tex.std()), 1e-12)
