@@ -56,6 +56,9 @@ SOLIDITY_SPLIT = 0.96
 #: somewhere (hysteresis): a grain dimmer than the photo's typical one, or a textured
 #: one, is found whole instead of as fragments or not at all.
 GROW_LEVEL = 0.3
+#: A region above :data:`GROW_LEVEL` that never reaches 1/2 is a (dim) grain when it is
+#: at least the minimum grain size and at least this solid (area / convex-hull area).
+DIM_GRAIN_SOLIDITY = 0.85
 #: Rim texture (dark patches, highlights) must not bite into the outline: the grain's own
 #: region (local field above 1/2) is closed by a disc of this fraction of its equivalent
 #: radius (at least :data:`CLOSE_MIN_PX`) and its interior, more than
@@ -286,9 +289,14 @@ def segment_image(image: np.ndarray, *, min_grain_px: int = MIN_GRAIN_PX,
     parts = []
     fg_px = 0
     for k in range(1, n):
-        if not strong[k]:
-            continue
         x0, y0, w0, h0, a0 = (int(v) for v in stats[k])
+        if not strong[k]:
+            # a dim grain (all of it below 1/2, where the photo's contrast is low) is a
+            # region above GROW_LEVEL as big as a grain and compact; background noise
+            # above it comes in specks, leftover shading in sprawling patches
+            if a0 < min_grain_px or _solidity(
+                    lab[y0:y0 + h0, x0:x0 + w0] == k) < DIM_GRAIN_SOLIDITY:
+                continue
         fg_px += a0
         if a0 < min_grain_px // 4:  # a speck even with holes filled: skip the work
             n_speck += 1

@@ -61,6 +61,24 @@ def test_a_dim_grain_is_found_whole():
     assert areas[0] == pytest.approx(np.pi * 50**2, rel=0.05)
 
 
+def test_a_grain_below_the_photos_half_level_everywhere_is_found():
+    # three grains at full contrast and one at 45 % of it: the dim one's grain field is
+    # about 0.44 everywhere (the field's 1 is the median grain pixel's level), never 1/2;
+    # it is found as a compact region above GROW_LEVEL
+    a = render_photo([disc(50.0)] * 3, [(120, 150), (300, 150), (480, 150)], (300, 800),
+                     seed=1, light_gradient=0)
+    b = render_photo([disc(50.0)], [(680, 150)], (300, 800), seed=2, light_gradient=0,
+                     contrast=0.55 * 0.45)
+    res = measure_image(np.minimum(a.image, b.image), 10.0)
+    assert len(res.grains) == 4
+    dim = max(res.grains, key=lambda g: g.centroid_x_px)
+    assert dim.centroid_x_px == pytest.approx(680, abs=0.5)
+    assert dim.sphericity == pytest.approx(1.0, abs=0.01)
+    assert dim.roundness == pytest.approx(1.0, abs=0.01)
+    assert dim.contrast == pytest.approx(0.44, abs=0.05)
+    assert dim.contrast_noise_ratio > 10
+
+
 def test_a_photo_breaking_into_specks_warns():
     rng = np.random.default_rng(0)
     img = np.full((400, 400), 200, np.uint8)
