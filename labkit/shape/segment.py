@@ -64,7 +64,7 @@ DIM_GRAIN_SOLIDITY = 0.85
 #: radius (at least :data:`CLOSE_MIN_PX`) and its interior, more than
 #: :data:`EDGE_KEEP_PX` from that closed boundary, is set to the grain level; the
 #: sub-pixel edge is still read on the field's own ramp.
-CLOSE_FRACTION = 0.08
+CLOSE_FRACTION = 0.15
 CLOSE_MIN_PX = 2
 EDGE_KEEP_PX = 2
 #: Warn when specks (components under the minimum size) hold more than this fraction of
