@@ -6,7 +6,8 @@ Steps (:func:`segment_image`):
 2. polarity: the background is the class (Otsu) that holds most of the image border;
 3. illumination: a quadratic surface is fitted to the background pixels and divided out;
    the image is then rescaled to a *grain field* f, 0 on the background and 1 in the
-   grains;
+   grains (the larger of that and the same with the surface subtracted, so that added
+   light such as glare does not dim the grains under it);
 4. mask: the connected regions of f > :data:`GROW_LEVEL` that reach f > 1/2 somewhere
    (hysteresis, after a Gaussian of :data:`DENOISE_PX`), holes filled, so a grain dimmer
    than the photo's typical one, or one with dark texture, is found whole; components
@@ -40,6 +41,11 @@ __all__ = ["GrainRegion", "Segmentation", "to_gray", "detect_polarity", "segment
 
 #: Gaussian denoising of the grain field before contouring (pixels).
 DENOISE_PX = 1.0
+#: The grain field is the larger of the multiplicative one (the photo divided by its
+#: fitted background: uneven lighting) and an additive one (the photo minus it: glare, a
+#: backdrop lit from one side). skimage's coins: 24 of 24 found whole, 22 with the
+#: multiplicative field alone (two coins in a corner brightened by glare).
+ADDITIVE_FIELD = True
 #: Split two parts of a component when neck half-width < NECK_RATIO x the smaller
 #: part's largest distance-transform value.
 NECK_RATIO = 0.7
@@ -212,7 +218,17 @@ def grain_field(gray: np.ndarray) -> tuple[np.ndarray, str]:
         (float(np.median(cs[fg1])) if fg1.any() else 0.0)
     if abs(fg_level - 1.0) < 1e-3:
         return np.zeros_like(gray), polarity
-    return ((corr - 1.0) / (fg_level - 1.0)).astype(np.float32), polarity
+    f = ((corr - 1.0) / (fg_level - 1.0)).astype(np.float32)
+    if ADDITIVE_FIELD:
+        # the same grains read against an additive background (glare, a backdrop lit from
+        # one side add light; they do not multiply it): a grain is where either model
+        # sees one
+        diff = gray - model
+        ds = diff[::q, ::q]
+        add_level = float(np.median(ds[inner])) if inner.any() else 0.0
+        if abs(add_level) > 1e-3:
+            f = np.maximum(f, (diff / add_level).astype(np.float32))
+    return f, polarity
 
 
 def _split_component(own: np.ndarray):

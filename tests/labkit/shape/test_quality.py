@@ -79,6 +79,21 @@ def test_a_grain_below_the_photos_half_level_everywhere_is_found():
     assert dim.contrast_noise_ratio > 10
 
 
+@pytest.mark.parametrize("seed", [2001, 2003])
+def test_every_grain_is_found_on_a_background_that_brightens_across_the_photo(seed):
+    # light grains on a backdrop that brightens by 0.4 of full scale across the photo: at
+    # the bright end a grain's ratio to the background is about 1.3 (the benchmark's
+    # gradient photos, these among them: 21 of 24 grains found before issue 17, 24 after)
+    p = random_photo(seed, inscribed_px=70.0, dark_on_light=False, background_ramp=0.4)
+    res = measure_image(p.image, 10.0)
+    assert len(res.grains) == len(p.truth) == 6
+    for t in p.truth:
+        g = min(res.grains, key=lambda g: (g.centroid_x_px - t["x_px"]) ** 2
+                + (g.centroid_y_px - t["y_px"]) ** 2)
+        assert abs(g.centroid_x_px - t["x_px"]) < 1.0 and abs(g.centroid_y_px - t["y_px"]) < 1.0
+        assert g.sphericity == pytest.approx(t["sphericity"], abs=0.01)
+
+
 def test_a_photo_breaking_into_specks_warns():
     rng = np.random.default_rng(0)
     img = np.full((400, 400), 200, np.uint8)
