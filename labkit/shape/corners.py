@@ -96,8 +96,10 @@ DEPARTURE_SCALE = 0.2
 #: roughness is everywhere, the transitions between corners and sides are not).
 DEPARTURE_QUANTILE = 0.25
 #: A corner's arc is one circle while no point strays from it by more than this many
-#: times the outline's departure at the corner's scale (chosen on the issue-17 benchmark:
-#: 2 leaves real rims cut into corners, 4 starts merging clean corners).
+#: times the outline's departure at the corner's scale. Chosen on the issue-17 benchmark
+#: (benchmarks/shape_real_photos.py): 2 reads skimage's coins R 0.76 / 0.79 (1x / 3x), 3
+#: 0.82 / 0.84, 4 0.88 / 0.89; rough rims (1 px RMS) 0.057, 0.054, 0.088 and textured
+#: grains 0.045, 0.045, 0.082 mean |R err|; clean ones 0.002 for all three.
 DEPARTURE_FACTOR = 3.0
 #: Windows are centred every this many points (the departure is a robust statistic).
 DEPARTURE_STRIDE = 4
@@ -108,9 +110,10 @@ DEPARTURE_STRIDE = 4
 #: curvature error does (measuring it at long scales would count a clean outline's
 #: corners and sides; at short ones, the outline is smoothed).
 CORNER_SCALE = 0.5
+#: The power of h in that scaling.
 DEPARTURE_EXPONENT = 2.0
-#: (0.4 reads the coins 0.05 rounder but merges the corners of textured hexagons of
-#: R 0.7, whose outline is within 3 px of a circle at 70 px.)
+#: (0.4 reads skimage's coins 0.01-0.03 rounder but merges the corners of textured
+#: hexagons of R 0.7, whose outline is within 3 px of a circle at 70 px.)
 CORNER_SCALE_MAX = 0.3
 CORNER_SCALE_MIN = 0.15
 #: A corner must bulge from its chord by at least this many fit tolerances (a short arc
