@@ -9,7 +9,11 @@ Definitions (2-D, of the photographed outline):
 * regularity = (R + S) / 2 (Cho et al. 2006);
 * Zheng & Hryciw (2015) sphericities reported beside S: area A / (pi r_circ^2); diameter
   D_equivalent / D_circumscribed; perimeter (perimeter of the equal-area circle) / P;
-  width-to-length W / L of the minimum-area bounding rectangle.
+  width-to-length W / L of the minimum-area bounding rectangle;
+* a quality flag, ``quality``: "ok", or which of rough (rim departing from a circle by
+  more than :data:`ROUGH_DEPARTURE` r_inscribed), low contrast, split (cut from touching
+  grains) and touching apply, with the measures behind it (``rim_departure``,
+  ``contrast``, ``contrast_noise_ratio``, ``touching``).
 
 Coordinates: ``centroid_x_px`` is the image column and ``centroid_y_px`` the row, origin at
 the top-left pixel's centre.
