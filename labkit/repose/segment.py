@@ -364,7 +364,7 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
                     best = (key, name, found)
                 break
     if best is None:
-        if cut is not None:
+        if cut:  # a pile-shaped candidate ran off the edge (not merely: one was tried)
             raise PileCutError("the pile is cut by the image edge; frame the whole pile",
                                file=source)
         why = "; ".join(dict.fromkeys(reasons)) or "no region stands on the plate"
