@@ -138,11 +138,36 @@ def clean_masks():
     return {k: np.array(v) for k, v in out.items()}
 
 
+def grey_piles(n, first_seed=500):
+    """Grey sand (RGB 150, 150, 150) on the pile renderer's cluttered wall: how many of
+    ``n`` photos are measured, and the largest flank error (deg)."""
+    import labkit.repose.synth as rsynth
+    from labkit.errors import InputError
+    from labkit.repose.pipeline import measure_photo
+
+    rsynth.SAND_RGB.setdefault("Grey", (150, 150, 150))
+    errs, fails = [], []
+    for s in range(first_seed, first_seed + n):
+        g = np.random.default_rng(s)
+        left = 20 + 25 * g.random()
+        right = float(np.clip(left + g.uniform(-2, 2), 20, 45))
+        img, _ = rsynth.pile_photo(left, right, sand="Grey", seed=s)
+        try:
+            r = measure_photo(img, source=f"grey_{s}").result
+        except InputError as exc:
+            fails.append(f"seed {s}: {str(exc)[-90:]}")
+            continue
+        errs.append(max(abs(r.left_deg - left), abs(r.right_deg - right)))
+    return errs, fails
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--photos", type=int, default=4)
     ap.add_argument("--seed", type=int, default=1700)
     ap.add_argument("--skip-synthetic", action="store_true")
+    ap.add_argument("--piles", type=int, default=0,
+                    help="also measure this many grey-sand pile photos (seeds 500...)")
     args = ap.parse_args()
     from skimage import data
 
@@ -173,8 +198,15 @@ def main():
                   f"{np.abs(eR).max():.4f} | S mean|err| {np.abs(eS).mean():.4f} worst "
                   f"{np.abs(eS).max():.4f} | {t_meas / max(n_meas, 1) * 1000:.0f} ms/grain"
                   f" | photos with a warning {warn}/{args.photos}")
+    if args.piles:
+        errs, fails = grey_piles(args.piles)
+        print(f"grey sand piles on a cluttered wall: {len(errs)} of {args.piles} measured, "
+              f"largest flank error {max(errs, default=float('nan')):.2f} deg")
+        for f in fails:
+            print(f"    not measured: {f}")
     print(f"rerun: PYTHONPATH=. taskset -c 1 python benchmarks/shape_real_photos.py "
-          f"--photos {args.photos} --seed {args.seed}")
+          f"--photos {args.photos} --seed {args.seed}"
+          + (f" --piles {args.piles}" if args.piles else ""))
 
 
 if __name__ == "__main__":
