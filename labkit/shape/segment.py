@@ -73,10 +73,12 @@ DIM_GRAIN_SOLIDITY = 0.85
 CLOSE_FRACTION = 0.15
 CLOSE_MIN_PX = 2
 EDGE_KEEP_PX = 2
-#: Warn when specks (components under the minimum size) hold more than this fraction of
-#: the foreground pixels, or when watershed splits leave fragments: the photo is probably
-#: not segmented as it should be.
+#: Warn when specks (components under the minimum size), or fragments, hold more than this
+#: fraction of the foreground pixels: the photo is probably not segmented as it should be.
 SPECK_WARN_FRACTION = 0.05
+#: A part of a watershed-split group smaller than this fraction of the group's largest
+#: part is a fragment (measured as a grain, and counted for the warning).
+FRAGMENT_FRACTION = 0.15
 
 
 @dataclass(frozen=True, eq=False)
@@ -111,7 +113,7 @@ class Segmentation:
     #: (reason, x, y, width, height) in pixels of each component left out ("border"; specks
     #: are only counted)
     excluded: tuple = ()
-    #: what a person should check (a large share of the foreground in specks)
+    #: what a person should check (a large share of the foreground in specks or fragments)
     warnings: tuple = ()
     #: fraction of the foreground pixels in specks
     speck_fraction: float = 0.0
@@ -300,6 +302,7 @@ def segment_image(image: np.ndarray, *, min_grain_px: int = MIN_GRAIN_PX,
     strong = np.bincount(lab[fs > 0.5], minlength=n) > 0
     H, W = raw.shape
     grains, n_border, n_speck, excluded, speck_px = [], 0, 0, [], 0
+    n_frag, frag_px = 0, 0
     labels = np.zeros((H, W), np.int32)
     next_label = 1
     parts = []
@@ -332,6 +335,11 @@ def segment_image(image: np.ndarray, *, min_grain_px: int = MIN_GRAIN_PX,
         sub, m = own.astype(int), 1
         if split_touching and _solidity(own) < SOLIDITY_SPLIT:
             sub, m = _split_component(own)
+            if m > 1:
+                sizes = np.bincount(sub[own], minlength=m + 1)[1:]
+                small = sizes < FRAGMENT_FRACTION * sizes.max()
+                n_frag += int(small.sum())
+                frag_px += int(sizes[small].sum())
         view = labels[sl]
         view[own] = (sub[own] + next_label - 1).astype(np.int32)
         for j in range(1, m + 1):
@@ -384,6 +392,10 @@ def segment_image(image: np.ndarray, *, min_grain_px: int = MIN_GRAIN_PX,
         warnings.append(f"{100 * speck_px / fg_px:.0f} % of the foreground ({n_speck} specks "
                         f"under {min_grain_px} px) is too small to measure: grains may be "
                         f"breaking up (low contrast, texture) or the minimum size is too big")
+    if fg_px and frag_px > SPECK_WARN_FRACTION * fg_px:
+        warnings.append(f"{100 * frag_px / fg_px:.0f} % of the foreground is in {n_frag} "
+                        f"fragments of split groups (under {FRAGMENT_FRACTION:.0%} of the "
+                        f"group's largest part): grains may be cut apart by texture")
     return Segmentation(grains, polarity, n_border, n_speck, labels, tuple(excluded),
                         tuple(warnings), speck_px / max(fg_px, 1))
 

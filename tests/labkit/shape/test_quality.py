@@ -108,3 +108,24 @@ def test_a_photo_breaking_into_specks_warns():
     clean = segment_image(np.where((xx - 200) ** 2 + (yy - 200) ** 2 < 40**2, 60,
                                    200).astype(np.uint8))
     assert clean.warnings == ()
+
+
+def test_a_large_share_in_fragments_of_split_groups_warns():
+    # a disc of 80 px with one of 30 px pressed into it: the watershed splits off a part
+    # of 2,872 px against 20,381 (14 %, under FRAGMENT_FRACTION = 15 %), 12 % of the
+    # foreground: more than SPECK_WARN_FRACTION
+    img = np.full((400, 400), 200, np.uint8)
+    yy, xx = np.mgrid[0:400, 0:400]
+    img[(xx - 170) ** 2 + (yy - 200) ** 2 < 80**2] = 60
+    img[(xx - 278) ** 2 + (yy - 200) ** 2 < 30**2] = 60
+    seg = segment_image(img)
+    assert len(seg.grains) == 2
+    assert any("fragments" in w for w in seg.warnings)
+    # two equal touching discs split into halves: no fragment, no warning
+    img2 = np.full((400, 500), 200, np.uint8)
+    yy, xx = np.mgrid[0:400, 0:500]
+    img2[((xx - 170) ** 2 + (yy - 200) ** 2 < 70**2)
+         | ((xx - 305) ** 2 + (yy - 200) ** 2 < 70**2)] = 60
+    seg2 = segment_image(img2)
+    assert len(seg2.grains) == 2
+    assert seg2.warnings == ()
