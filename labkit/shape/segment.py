@@ -6,10 +6,14 @@ Steps (:func:`segment_image`):
 2. polarity: the background is the class (Otsu) that holds most of the image border;
 3. illumination: a quadratic surface is fitted to the background pixels and divided out;
    the image is then rescaled to a *grain field* f, 0 on the background and 1 in the
-   grains;
-4. mask f > 1/2 (after a Gaussian of :data:`DENOISE_PX`), holes filled; components under
-   the minimum size are specks, components touching the image border are excluded
-   (both counted);
+   grains (the larger of that and the same with the surface subtracted, so that added
+   light such as glare does not dim the grains under it);
+4. mask: the connected regions of f > :data:`GROW_LEVEL` that reach f > 1/2 somewhere
+   (hysteresis, after a Gaussian of :data:`DENOISE_PX`), holes filled, so a grain dimmer
+   than the photo's typical one, or one with dark texture, is found whole; components
+   under the minimum size are specks, components touching the image border are excluded
+   (both counted; a warning when specks hold more than :data:`SPECK_WARN_FRACTION` of the
+   foreground);
 5. touching grains: a component that is not convex enough is split by a distance-transform
    watershed; two parts stay one grain unless the neck between them is narrower than
    :data:`NECK_RATIO` of the smaller part's inscribed radius;
@@ -17,8 +21,10 @@ Steps (:func:`segment_image`):
    ring round the grain and the grain's own level next to each edge point (its interior
    carried outwards by a normalised Gaussian convolution, so mottled or unevenly coloured
    grains keep their edges), whose 1/2 iso-line
-   (:func:`labkit.shape.contour.contour_from_field`) is the sub-pixel outline; outline
-   points on a watershed cut are flagged.
+   (:func:`labkit.shape.contour.contour_from_field`) is the sub-pixel outline; the
+   grain's closed interior is lifted to the grain level first, so texture and highlights
+   at the rim do not bite into it (:data:`CLOSE_FRACTION`); outline points on a watershed
+   cut are flagged.
 """
 
 from __future__ import annotations
@@ -35,6 +41,11 @@ __all__ = ["GrainRegion", "Segmentation", "to_gray", "detect_polarity", "segment
 
 #: Gaussian denoising of the grain field before contouring (pixels).
 DENOISE_PX = 1.0
+#: The grain field is the larger of the multiplicative one (the photo divided by its
+#: fitted background: uneven lighting) and an additive one (the photo minus it: glare, a
+#: backdrop lit from one side). skimage's coins: 24 of 24 found whole, 22 with the
+#: multiplicative field alone (two coins in a corner brightened by glare).
+ADDITIVE_FIELD = True
 #: Split two parts of a component when neck half-width < NECK_RATIO x the smaller
 #: part's largest distance-transform value.
 NECK_RATIO = 0.7
@@ -47,6 +58,27 @@ MIN_GRAIN_PX = 300
 #: Components with solidity (area / convex-hull area) above this are not tested for
 #: splitting.
 SOLIDITY_SPLIT = 0.96
+#: A grain is a connected region of the grain field above this level that reaches 1/2
+#: somewhere (hysteresis): a grain dimmer than the photo's typical one, or a textured
+#: one, is found whole instead of as fragments or not at all.
+GROW_LEVEL = 0.3
+#: A region above :data:`GROW_LEVEL` that never reaches 1/2 is a (dim) grain when it is
+#: at least the minimum grain size and at least this solid (area / convex-hull area).
+DIM_GRAIN_SOLIDITY = 0.85
+#: Rim texture (dark patches, highlights) must not bite into the outline: the grain's own
+#: region (local field above 1/2) is closed by a disc of this fraction of its equivalent
+#: radius (at least :data:`CLOSE_MIN_PX`) and its interior, more than
+#: :data:`EDGE_KEEP_PX` from that closed boundary, is set to the grain level; the
+#: sub-pixel edge is still read on the field's own ramp.
+CLOSE_FRACTION = 0.15
+CLOSE_MIN_PX = 2
+EDGE_KEEP_PX = 2
+#: Warn when specks (components under the minimum size), or fragments, hold more than this
+#: fraction of the foreground pixels: the photo is probably not segmented as it should be.
+SPECK_WARN_FRACTION = 0.05
+#: A part of a watershed-split group smaller than this fraction of the group's largest
+#: part is a fragment (measured as a grain, and counted for the warning).
+FRAGMENT_FRACTION = 0.15
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,6 +92,13 @@ class GrainRegion:
     seed_xy: tuple[float, float]
     split: bool
     area_px: int
+    #: grain level minus background level in the grain field (1 for the photo's typical
+    #: grain)
+    contrast: float = float("nan")
+    #: that contrast over the robust noise (1.4826 MAD) of the background round the grain
+    contrast_noise_ratio: float = float("nan")
+    #: another grain lies within 2 px (a split grain always does)
+    touching: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -74,6 +113,10 @@ class Segmentation:
     #: (reason, x, y, width, height) in pixels of each component left out ("border"; specks
     #: are only counted)
     excluded: tuple = ()
+    #: what a person should check (a large share of the foreground in specks or fragments)
+    warnings: tuple = ()
+    #: fraction of the foreground pixels in specks
+    speck_fraction: float = 0.0
 
 
 def to_gray(image: np.ndarray) -> np.ndarray:
@@ -177,7 +220,17 @@ def grain_field(gray: np.ndarray) -> tuple[np.ndarray, str]:
         (float(np.median(cs[fg1])) if fg1.any() else 0.0)
     if abs(fg_level - 1.0) < 1e-3:
         return np.zeros_like(gray), polarity
-    return ((corr - 1.0) / (fg_level - 1.0)).astype(np.float32), polarity
+    f = ((corr - 1.0) / (fg_level - 1.0)).astype(np.float32)
+    if ADDITIVE_FIELD:
+        # the same grains read against an additive background (glare, a backdrop lit from
+        # one side add light; they do not multiply it): a grain is where either model
+        # sees one
+        diff = gray - model
+        ds = diff[::q, ::q]
+        add_level = float(np.median(ds[inner])) if inner.any() else 0.0
+        if abs(add_level) > 1e-3:
+            f = np.maximum(f, (diff / add_level).astype(np.float32))
+    return f, polarity
 
 
 def _split_component(own: np.ndarray):
@@ -243,23 +296,37 @@ def segment_image(image: np.ndarray, *, min_grain_px: int = MIN_GRAIN_PX,
     import cv2
 
     fs = cv2.GaussianBlur(f, (0, 0), DENOISE_PX, borderType=cv2.BORDER_REPLICATE)
-    raw = (fs > 0.5).astype(np.uint8)
+    # hysteresis: components above GROW_LEVEL, kept when they reach 1/2 somewhere
+    raw = (fs > GROW_LEVEL).astype(np.uint8)
     n, lab, stats, _ = cv2.connectedComponentsWithStats(raw, connectivity=8, ltype=cv2.CV_32S)
+    strong = np.bincount(lab[fs > 0.5], minlength=n) > 0
     H, W = raw.shape
-    grains, n_border, n_speck, excluded = [], 0, 0, []
+    grains, n_border, n_speck, excluded, speck_px = [], 0, 0, [], 0
+    n_frag, frag_px = 0, 0
     labels = np.zeros((H, W), np.int32)
     next_label = 1
     parts = []
+    fg_px = 0
     for k in range(1, n):
         x0, y0, w0, h0, a0 = (int(v) for v in stats[k])
+        if not strong[k]:
+            # a dim grain (all of it below 1/2, where the photo's contrast is low) is a
+            # region above GROW_LEVEL as big as a grain and compact; background noise
+            # above it comes in specks, leftover shading in sprawling patches
+            if a0 < min_grain_px or _solidity(
+                    lab[y0:y0 + h0, x0:x0 + w0] == k) < DIM_GRAIN_SOLIDITY:
+                continue
+        fg_px += a0
         if a0 < min_grain_px // 4:  # a speck even with holes filled: skip the work
             n_speck += 1
+            speck_px += a0
             continue
         sl = (slice(y0, y0 + h0), slice(x0, x0 + w0))
         own = ndimage.binary_fill_holes(lab[sl] == k)
         area = int(own.sum())
         if area < min_grain_px:
             n_speck += 1
+            speck_px += a0
             continue
         if sl[0].start == 0 or sl[1].start == 0 or sl[0].stop == H or sl[1].stop == W:
             n_border += 1
@@ -268,6 +335,11 @@ def segment_image(image: np.ndarray, *, min_grain_px: int = MIN_GRAIN_PX,
         sub, m = own.astype(int), 1
         if split_touching and _solidity(own) < SOLIDITY_SPLIT:
             sub, m = _split_component(own)
+            if m > 1:
+                sizes = np.bincount(sub[own], minlength=m + 1)[1:]
+                small = sizes < FRAGMENT_FRACTION * sizes.max()
+                n_frag += int(small.sum())
+                frag_px += int(sizes[small].sum())
         view = labels[sl]
         view[own] = (sub[own] + next_label - 1).astype(np.int32)
         for j in range(1, m + 1):
@@ -290,6 +362,9 @@ def segment_image(image: np.ndarray, *, min_grain_px: int = MIN_GRAIN_PX,
         fg = float(np.median(fcrop[inner])) if inner.sum() > 10 else 1.0
         ring = _dilate(own, 8) & ~near & ~_dilate(L > 0, 3)
         bg = float(np.median(fcrop[ring])) if ring.sum() > 10 else 0.0
+        noise = (1.4826 * float(np.median(np.abs(fcrop[ring] - bg)))
+                 if ring.sum() > 10 else float("nan"))
+        touching = bool((_dilate(own, 2) & other).any())
         if LOCAL_LEVEL_PX > 0 and inner.sum() > 10:
             # the grain's own level next to each edge point (texture, uneven colour): the
             # interior's level carried outwards by normalised convolution, so the edge is
@@ -300,6 +375,7 @@ def segment_image(image: np.ndarray, *, min_grain_px: int = MIN_GRAIN_PX,
             local = np.where(w > 0.02, v / np.maximum(w, 1e-6), fg)
             local = np.clip(local, bg + 0.25 * (fg - bg), None)
             fld = np.where(near & ~other, (fscrop - bg) / (local - bg), 0.0)
+            fld = np.where(near & ~other, _fill_rim_bites(fld, own), 0.0)
             level = 0.5
         else:
             fld = np.where(near & ~other, fscrop, 0.0)
@@ -308,8 +384,43 @@ def segment_image(image: np.ndarray, *, min_grain_px: int = MIN_GRAIN_PX,
         edt = cv2.distanceTransform(own.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
         rr, cc = np.unravel_index(int(np.argmax(edt)), edt.shape)
         grains.append(GrainRegion(fld, level, (r0, c0), cut, (float(c0 + cc), -float(r0 + rr)),
-                                  was_split, area))
-    return Segmentation(grains, polarity, n_border, n_speck, labels, tuple(excluded))
+                                  was_split, area, fg - bg,
+                                  (fg - bg) / noise if noise > 0 else float("inf"),
+                                  touching or was_split))
+    warnings = []
+    if fg_px and speck_px > SPECK_WARN_FRACTION * fg_px:
+        warnings.append(f"{100 * speck_px / fg_px:.0f} % of the foreground ({n_speck} specks "
+                        f"under {min_grain_px} px) is too small to measure: grains may be "
+                        f"breaking up (low contrast, texture) or the minimum size is too big")
+    if fg_px and frag_px > SPECK_WARN_FRACTION * fg_px:
+        warnings.append(f"{100 * frag_px / fg_px:.0f} % of the foreground is in {n_frag} "
+                        f"fragments of split groups (under {FRAGMENT_FRACTION:.0%} of the "
+                        f"group's largest part): grains may be cut apart by texture")
+    return Segmentation(grains, polarity, n_border, n_speck, labels, tuple(excluded),
+                        tuple(warnings), speck_px / max(fg_px, 1))
+
+
+def _fill_rim_bites(fld: np.ndarray, own: np.ndarray) -> np.ndarray:
+    """The local field with the grain's interior set to at least 1: the interior of the
+    closed, hole-filled region above 1/2, minus a band of :data:`EDGE_KEEP_PX` at its
+    boundary (where the edge's own ramp gives the sub-pixel outline)."""
+    import cv2
+
+    r_eq = float(np.sqrt(own.sum() / np.pi))
+    rc = max(CLOSE_MIN_PX, int(round(CLOSE_FRACTION * r_eq)))
+    b = (fld > 0.5).astype(np.uint8)
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(b, connectivity=8, ltype=cv2.CV_32S)
+    if n < 2:
+        return fld
+    k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    pad = rc + 1
+    reg = np.pad((lab == k).astype(np.uint8), pad)
+    reg = cv2.morphologyEx(reg, cv2.MORPH_CLOSE, _disk(rc))
+    # holes filled: the outer contours drawn filled (faster than a flood fill from outside)
+    cnts, _ = cv2.findContours(reg, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    reg = cv2.drawContours(np.zeros_like(reg), cnts, -1, 1, cv2.FILLED)[pad:-pad, pad:-pad]
+    inner = _erode(reg, EDGE_KEEP_PX)
+    return np.where(inner, np.maximum(fld, 1.0), fld)
 
 
 def _disk(r: int):
