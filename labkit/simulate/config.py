@@ -24,18 +24,23 @@ Presets
     Seed-to-seed spread: 0.2-5 deg uniform, 5-7 deg well graded (3 seeds; a 200-grain
     well-graded pile is only a few of its largest grains high, so its angle is a rough one).
 ``standard``
-    The quick preset's contact law and procedure (funnel, gate, pour, settle at KE < 1e-3
-    of the PE released, photo-style measurement) with heaps large enough to calibrate on:
-    500 grains uniform, 1,000 well graded, a sample expected to pile lower than 12
-    mass-median diameters (:func:`heap_height_d50`) refused as a carpet and a measured pile
-    lower than 7.2 of them reported without an angle; the flanks fitted over 15-85 % of the
-    height; seeds added until the seed-mean angle's standard error is <= 0.5 deg (6 to 16
-    seeds, :func:`labkit.simulate.precision.run_to_precision`). Measured on the 2-core
-    machine (``benchmarks/funnel_standard.py``, ``benchmarks/README.md``): seed sd 1.1-2.6
-    deg for 500 uniform grains, 8-13 s a run. Scalings against the lab, each measured there:
-    the grain count (a 2D heap of 500 grains is about 18 D50 high; Sile uniform at friction
-    0.5 stands at 23.8 deg with 150 grains, 35.5 with 500, 40.9 with 1,000), the drop height
-    (20 mm, or 1.5 pile heights; lab 200 mm), stiffness (E = 5e6 Pa) and local damping 0.2.
+    The quick preset's contact law and procedure (funnel, gate, pour, photo-style
+    measurement), settled to rest (KE < 1e-5 of the PE released, as the paper preset: at
+    the quick preset's 1e-3 the last avalanche is still running, and the angle was 2.6 deg
+    steeper on 8 seeds of Meric uniform at friction 0.6), with heaps large enough to
+    calibrate on: 500 grains uniform, 1,000 well graded. A sample expected to pile lower
+    than 12 mass-median diameters (:func:`heap_height_d50`) is refused as a carpet, and so
+    is a configuration whose measured piles average lower than that
+    (:func:`labkit.simulate.precision.heap_verdict`). The flanks are fitted over 15-85 % of
+    the height, and seeds are added until the seed-mean angle's standard error is <= 0.5
+    deg (6 to 16 seeds, :func:`labkit.simulate.precision.run_to_precision`). Measured on the
+    2-core machine (``benchmarks/funnel_standard.py``, ``benchmarks/README.md``): uniform
+    seed sd 1.2-1.8 deg, about 20 s a run; well graded sd 2.2 deg, about 87 s a run.
+    Scalings against the lab, each measured there: the grain count (the angle still grows
+    with the heap: Sile uniform at friction 0.5 settled to 1e-3 stood at 23.8 deg with 150
+    grains, 35.5 with 500, 40.9 with 1,000), the drop height (20 mm, or 1.5 pile heights;
+    the lab's 200 mm gave 5.9 deg less), stiffness (E = 5e6 Pa; 1e7 gave 1.5 deg more) and
+    local damping 0.2 (none spreads a carpet, PFC's 0.7 doubles the angle).
 ``paper``
     The thesis's counts (2,000 grains uniform, 1,251 well graded, Section 7.4) and the contact
     stiffness of the LAMMPS reference pour (Hertz, E = 1e7 Pa, nu = 0.3, restitution 0.5,
@@ -126,15 +131,17 @@ class ContactParams:
 
 
 #: Preset values that fill what a config leaves unset (None). See the module docstring.
+_QUICK = {
+    "count_uniform": 200, "count_well": 200,
+    "contact": ContactParams(model="hertz", youngs_modulus_pa=5.0e6, poisson=0.3,
+                             restitution=0.3, time_step_s=6.0e-6, local_damping=0.2),
+    "settle_ke_fraction": 1.0e-3, "max_simulated_s": 4.0, "drop_height_mm": 20.0,
+    "drop_over_pile": 1.5, "fill_time_s": 0.03,
+    "drum_froude": 0.025, "drum_fill": 0.35, "drum_turns": 0.64,
+}
+
 PRESETS = {
-    "quick": {
-        "count_uniform": 200, "count_well": 200,
-        "contact": ContactParams(model="hertz", youngs_modulus_pa=5.0e6, poisson=0.3,
-                                 restitution=0.3, time_step_s=6.0e-6, local_damping=0.2),
-        "settle_ke_fraction": 1.0e-3, "max_simulated_s": 4.0, "drop_height_mm": 20.0,
-        "drop_over_pile": 1.5, "fill_time_s": 0.03,
-        "drum_froude": 0.025, "drum_fill": 0.35, "drum_turns": 0.64,
-    },
+    "quick": _QUICK,
     "paper": {
         "count_uniform": 2000, "count_well": 1251,
         "contact": ContactParams(),
@@ -142,13 +149,12 @@ PRESETS = {
         "drop_over_pile": 1.5, "fill_time_s": 0.3,
         "drum_froude": 0.025, "drum_fill": 0.35, "drum_turns": 2.0,
     },
+    # the quick preset's contact and procedure, larger heaps, settled to rest: at 1e-3 of
+    # the PE released the last avalanche is still running (Meric uniform, friction 0.6,
+    # 8 seeds: 2.6 deg steeper than at 1e-5)
     "standard": {
-        "count_uniform": 500, "count_well": 1000,
-        "contact": ContactParams(model="hertz", youngs_modulus_pa=5.0e6, poisson=0.3,
-                                 restitution=0.3, time_step_s=6.0e-6, local_damping=0.2),
-        "settle_ke_fraction": 1.0e-3, "max_simulated_s": 4.0, "drop_height_mm": 20.0,
-        "drop_over_pile": 1.5, "fill_time_s": 0.03,
-        "drum_froude": 0.025, "drum_fill": 0.35, "drum_turns": 0.64,
+        **_QUICK,
+        "count_uniform": 500, "count_well": 1000, "settle_ke_fraction": 1.0e-5,
         "flank_band": (0.15, 0.85), "min_heap_d50": 12.0,
         "seeds_min": 6, "seeds_max": 16, "target_se_deg": 0.5,
     },

@@ -37,7 +37,7 @@ from labkit.simulate.sample import sample_radii
 from labkit.simulate.store import RunStore, code_version, run_key
 
 __all__ = ["ReposeRun", "run_repose", "run_many", "thesis_clump", "summarise_seeds",
-           "pour_grains", "flank_band", "check_heap"]
+           "pour_grains", "flank_band", "check_heap", "warm_kernels"]
 
 #: Height band of the flank fits where the preset names none (see
 #: :data:`labkit.simulate.config.DEFAULT_FLANK_BAND`).
@@ -283,17 +283,13 @@ def run_repose(config: ReposeConfig, seed: int = 0, *, keep_arrays: bool = True,
         Angles from :func:`labkit.repose.measure_model_pile` on the grains resting on the plate
         (band 25-75 % of the height); NaN angles with a warning if no pile formed.
     """
-    from dem.scenarios import ContactSpec, FunnelGeometry, PeersGeometry, funnel_pour, peers_pour
+    from dem.scenarios import FunnelGeometry, PeersGeometry, funnel_pour, peers_pour
 
     cfg = config.resolved()
     seed = int(seed)
     check_heap(cfg)
     grains = pour_grains(cfg, seed)
-    c = cfg.contact
-    spec = ContactSpec(law=c.model, youngs_modulus=c.youngs_modulus_pa, poisson=c.poisson,
-                       restitution=c.restitution, dt=c.time_step_s or None,
-                       tangential_damping=1.0 if cfg.geometry == "peers" else 0.0,
-                       local_damping=c.local_damping)
+    spec = _contact_spec(cfg)
     effects = {name: dict(params) for name, params in cfg.effects}
     if cfg.geometry == "drum":
         return _drum_run(config, cfg, seed, grains, spec, effects, keep_arrays=keep_arrays,
@@ -377,6 +373,55 @@ def run_repose(config: ReposeConfig, seed: int = 0, *, keep_arrays: bool = True,
         x_m=pour.x if keep else None, y_m=pour.y if keep else None,
         r_m=pour.r if keep else None, clump=pour.clump if keep else None,
         on_plate=pour.on_plate if keep else None)
+
+
+def _contact_spec(cfg: ReposeConfig):
+    """The :class:`dem.scenarios.ContactSpec` of a resolved configuration."""
+    from dem.scenarios import ContactSpec
+
+    c = cfg.contact
+    return ContactSpec(law=c.model, youngs_modulus=c.youngs_modulus_pa, poisson=c.poisson,
+                       restitution=c.restitution, dt=c.time_step_s or None,
+                       tangential_damping=1.0 if cfg.geometry == "peers" else 0.0,
+                       local_damping=c.local_damping)
+
+
+def warm_kernels(configs) -> float:
+    """Load the compiled step kernels that ``configs``' runs use into this process; returns
+    the seconds it took.
+
+    A forked worker inherits what its parent has loaded. Without this each new pool's
+    workers loaded the kernel from Numba's disk cache themselves, about 3 s a run in the
+    ``standard`` preset's batches of one seed per worker. One kernel per contact law and set
+    of effects (:mod:`dem._codegen`): a two-grain simulation (a ball and a two-ball clump
+    over a wall, so every argument has the types of a real run) takes one step.
+    """
+    import time as _time
+
+    from dem.scenarios import GrainSet
+    from dem.scenarios.funnel import add_grains, bounding_radii, grain_simulation
+
+    t0 = _time.perf_counter()
+    seen = set()
+    for config in configs:
+        cfg = config.resolved()
+        key = (cfg.contact.model, tuple(name for name, _ in cfg.effects))
+        if key in seen:
+            continue
+        seen.add(key)
+        pair = _unit_area([[0.0, 0.0, 1.0], [1.0, 0.0, 1.0]])
+        grains = GrainSet(radius=np.array([1e-3, 1e-3]), template=np.array([-1, 0]),
+                          templates=(pair,), density=float(cfg.density_kg_m3))
+        effects = {name: dict(params) for name, params in cfg.effects}
+        sim, sand, (plate,) = grain_simulation(grains, _contact_spec(cfg), cfg.friction,
+                                               {"plate": cfg.base_friction}, effects,
+                                               inertia="sphere", threads=1, seed=0)
+        sim.add_wall((-0.05, 0.0), (0.05, 0.0), material=plate)
+        _, scale = bounding_radii(grains)
+        add_grains(sim, grains, np.array([[-3e-3, 2e-3], [3e-3, 2e-3]]), scale,
+                   np.random.default_rng(0), sand)
+        sim.run(steps=1)
+    return _time.perf_counter() - t0
 
 
 def _refuse_carpet(cfg: ReposeConfig, height_m: float) -> None:
@@ -557,6 +602,8 @@ def run_many(configs, seeds, scheduler=None, store=None, progress: bool = True, 
                     for i in todo:
                         finish(i, task(payloads[i]))
                 else:
+                    if task is _task:
+                        _warm_before_fork([jobs[i][0] for i in todo])
                     _run_pool(n_work, task, payloads, finish)
     finally:
         if pbar is not None:
@@ -565,6 +612,19 @@ def run_many(configs, seeds, scheduler=None, store=None, progress: bool = True, 
         raise ComputationError(f"{len(failures)} of {len(jobs)} run(s) failed: "
                                + "; ".join(failures[:5]))
     return [results[i] for i in range(len(jobs))]
+
+
+def _warm_before_fork(configs) -> None:
+    """:func:`warm_kernels` where the pool forks (workers then inherit the kernels); a
+    configuration that cannot be warmed is left to fail, or not, in its own run."""
+    import multiprocessing as mp
+
+    if "fork" not in mp.get_all_start_methods():
+        return
+    try:
+        warm_kernels(configs)
+    except Exception:  # noqa: BLE001 - the runs themselves report what is wrong
+        pass
 
 
 def _run_pool(n_work, task, payloads, finish):

@@ -95,3 +95,27 @@ def test_flank_band_follows_the_preset():
     assert flank_band(ReposeConfig(preset="standard")) == (0.15, 0.85)
     assert flank_band(ReposeConfig(preset="quick")) == (0.25, 0.75)
     assert flank_band(ReposeConfig(preset="paper")) == (0.25, 0.75)
+
+
+def test_warm_kernels_loads_each_kernel_once_per_law_and_effect_set():
+    # in a fresh interpreter, so that no earlier test has loaded a kernel
+    import subprocess
+    import sys
+
+    code = """
+from dem import _codegen
+from labkit.simulate import ReposeConfig
+from labkit.simulate.runner import warm_kernels
+a = ReposeConfig(preset="quick", friction=0.4)
+b = ReposeConfig(preset="quick", friction=0.9)
+c = ReposeConfig(preset="quick", effects={"rolling_resistance": {"mu_r": 0.1}})
+warm_kernels([a, b]); n1 = len(_codegen._LOADED)
+warm_kernels([c]); n2 = len(_codegen._LOADED)
+warm_kernels([a, b, c]); n3 = len(_codegen._LOADED)
+print(n1, n2, n3)
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    # a and b share the plain Hertz kernel, rolling resistance is a second one, and a
+    # second pass loads nothing new
+    assert out == ["1", "2", "2"]
