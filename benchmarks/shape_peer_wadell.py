@@ -1,7 +1,7 @@
 """Side by side with a public port of Zheng & Hryciw (2015), wadell_rs
 (github.com/PaPieta/wadell_rs, MIT), on the same binary masks: the 24 coins of
 ``skimage.data.coins()`` (clean masks by scikit-image's coins tutorial method, see
-``shape_real_photos.coin_masks``) at native size and upscaled 3x (nearest neighbour, so
+``labkit.shape.reference.coin_masks``) at native size and upscaled 3x (nearest neighbour, so
 both sizes are the same binary shape), and rough-rimmed synthetic grains (analytic truth).
 
     PYTHONPATH=. taskset -c 1 python benchmarks/shape_peer_wadell.py --wadell-rs DIR
@@ -60,9 +60,8 @@ def main():
     args = ap.parse_args()
     import warnings
 
-    from shape_real_photos import coin_masks
-
     from labkit.shape.measure import measure_mask
+    from labkit.shape.reference import coin_masks
     from labkit.shape.synth import render_photo, rounded_rectangle
 
     # wadell_rs reads regionprops names deprecated in scikit-image 0.26

@@ -17,8 +17,8 @@ grain's centroid lies within 0.3 of its radius from the Hough centre and the gra
 equivalent radius is within 15 % of the Hough radius. A coin's outline is close to a
 circle, so R should read near 0.9-1.0, and the same photo at 3x should agree. The clean
 masks (what R reads when segmentation is not to blame) are the masks of the found coins
-by the method of scikit-image's coins tutorial (:func:`coin_masks`), measured as binary
-masks at 1x and as (bilinear) coverage masks at 3x.
+by the method of scikit-image's coins tutorial (:func:`labkit.shape.reference.coin_masks`),
+measured as binary masks at 1x and as (bilinear) coverage masks at 3x.
 """
 
 from __future__ import annotations
@@ -105,28 +105,12 @@ def coins(factor, ref):
     return res, whole, dt
 
 
-def coin_masks():
-    """Clean masks of the 24 coins by the method of scikit-image's own coins tutorial
-    (watershed of the Sobel gradient from markers below 30 and above 150), holes filled,
-    opened twice: what R reads when segmentation is not to blame."""
-    from scipy import ndimage
-    from skimage import data, filters, segmentation
-
-    img = data.coins()
-    markers = np.zeros(img.shape, int)
-    markers[img < 30] = 1
-    markers[img > 150] = 2
-    seg = segmentation.watershed(filters.sobel(img), markers) == 2
-    seg = ndimage.binary_opening(ndimage.binary_fill_holes(seg), iterations=2)
-    lab, n = ndimage.label(seg)
-    return [lab == k for k in range(1, n + 1)]
-
-
 def clean_masks():
     """R of each clean coin mask at native size (binary) and 3x (bilinear coverage)."""
     import cv2
 
     from labkit.shape.measure import measure_mask
+    from labkit.shape.reference import coin_masks
 
     out = {1: [], 3: []}
     for m in coin_masks():

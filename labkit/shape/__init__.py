@@ -9,9 +9,10 @@ process_folders(dirs, ...)         the ``labkit shape`` workflow; summarize() it
 read_outlines(path)                the outline file ``outlines.json`` (docs/formats.md)
 grain_outline_for(R, S)            an analytic grain with exactly that R and S
 synth                              analytic grains and synthetic photos with their truth
+reference                          a real photo that ships with scikit-image (coins), clean masks
 """
 
-from labkit.shape import synth
+from labkit.shape import reference, synth
 from labkit.shape.chart import CHART_ROUNDNESS, CHART_SPHERICITY, chart_cell, chart_figure
 from labkit.shape.measure import (
     CSV_FIELDS,
@@ -32,5 +33,5 @@ __all__ = [
     "GrainResult", "ImageResult", "ShapeRun", "chart_cell", "chart_figure",
     "grain_outline_for", "measure_contour", "measure_image", "measure_mask",
     "measure_outline", "outline_record", "process_folders", "read_outlines", "summarize",
-    "synth", "write_outlines",
+    "reference", "synth", "write_outlines",
 ]

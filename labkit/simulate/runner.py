@@ -39,9 +39,6 @@ from labkit.simulate.store import RunStore, code_version, run_key
 __all__ = ["ReposeRun", "run_repose", "run_many", "thesis_clump", "summarise_seeds",
            "pour_grains", "flank_band", "check_heap", "warm_kernels"]
 
-#: Height band of the flank fits where the preset names none (see
-#: :data:`labkit.simulate.config.DEFAULT_FLANK_BAND`).
-BAND = DEFAULT_FLANK_BAND
 #: Peak contact overlap (fraction of the smaller grain radius) above which a run is flagged:
 #: a third of a radius is far beyond the few percent of a well-resolved contact (quick-preset
 #: uniform pours peak near 0.2, well-graded ones near 0.6).
@@ -132,6 +129,10 @@ class ReposeRun:
 
 
 # ----------------------------------------------------------------------------- grains
+#: The built-in two-ball clump, thesis Section 7.3 clump 1: two equal balls, centre distance =
+#: radius (sphericity 0.80), ``[x, y, r]`` rows.
+TWO_BALL_CLUMP = ((0.0, 0.0, 1.0), (1.0, 0.0, 1.0))
+
 def thesis_clump(sand: str) -> np.ndarray:
     """The thesis's 4-ball clump of ``sand`` (Table 7.1) as ``[x, y, r]`` rows, relative
     units.
@@ -201,12 +202,8 @@ def _templates(cfg: ReposeConfig):
                 tuple(float(v) for v in w))
     if cfg.balls_per_clump == 4:
         return (f"{cfg.sand}_table7.1",), (_unit_area(thesis_clump(cfg.sand)),), (1.0,)
-    if cfg.balls_per_clump == 2:
-        # Section 7.3 clump 1: two equal balls, centre distance = radius (sphericity 0.80)
-        return (("two_ball_S0.80",), (_unit_area([[0.0, 0.0, 1.0], [1.0, 0.0, 1.0]]),),
-                (1.0,))
-    raise InputError(f"no built-in clump with {cfg.balls_per_clump} balls: give a clump_library "
-                     "(labkit clumps) or use 1, 2 or 4", field="balls_per_clump")
+    # 2: without a library ReposeConfig admits only 1, 2 and 4 balls
+    return ("two_ball_S0.80",), (_unit_area(TWO_BALL_CLUMP),), (1.0,)
 
 
 def pour_grains(cfg: ReposeConfig, seed: int):
@@ -227,14 +224,15 @@ def pour_grains(cfg: ReposeConfig, seed: int):
 
 def flank_band(cfg: ReposeConfig) -> tuple[float, float]:
     """Height band (fractions of the pile height) the flanks of ``cfg``'s piles are fitted
-    over: the preset's ``flank_band``, else :data:`BAND`.
+    over: the preset's ``flank_band``, else
+    :data:`labkit.simulate.config.DEFAULT_FLANK_BAND`.
 
     The ``standard`` preset fits 15-85 %: on 16 seeds of a 500-grain uniform pile the
     seed-to-seed sd of the mean angle was 3.07 deg over 25-75 % and 1.42 deg over 15-85 %,
     with means 35.30 and 35.51 deg (``benchmarks/funnel_standard.py --estimators``): a band
     half the flank long is moved by single grains at its ends.
     """
-    return tuple(preset_value(cfg.preset, "flank_band", BAND))
+    return tuple(preset_value(cfg.preset, "flank_band", DEFAULT_FLANK_BAND))
 
 
 def check_heap(cfg: ReposeConfig) -> None:
@@ -281,7 +279,8 @@ def run_repose(config: ReposeConfig, seed: int = 0, *, keep_arrays: bool = True,
     -------
     ReposeRun
         Angles from :func:`labkit.repose.measure_model_pile` on the grains resting on the plate
-        (band 25-75 % of the height); NaN angles with a warning if no pile formed.
+        (over the preset's :func:`flank_band` of the height); NaN angles with a warning if no
+        pile formed.
     """
     from dem.scenarios import FunnelGeometry, PeersGeometry, funnel_pour, peers_pour
 
@@ -402,6 +401,7 @@ def warm_kernels(configs) -> float:
     from dem.scenarios.funnel import add_grains, bounding_radii, grain_simulation
 
     t0 = _time.perf_counter()
+    pair = _unit_area(TWO_BALL_CLUMP)
     seen = set()
     for config in configs:
         cfg = config.resolved()
@@ -409,7 +409,6 @@ def warm_kernels(configs) -> float:
         if key in seen:
             continue
         seen.add(key)
-        pair = _unit_area([[0.0, 0.0, 1.0], [1.0, 0.0, 1.0]])
         grains = GrainSet(radius=np.array([1e-3, 1e-3]), template=np.array([-1, 0]),
                           templates=(pair,), density=float(cfg.density_kg_m3))
         effects = {name: dict(params) for name, params in cfg.effects}

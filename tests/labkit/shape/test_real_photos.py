@@ -9,27 +9,14 @@ import pytest
 from scipy import ndimage
 
 from labkit.shape.measure import measure_image, measure_mask
+from labkit.shape.reference import coin_masks
 
 skdata = pytest.importorskip("skimage.data")
 
 
-def _coin_masks():
-    # scikit-image's own coins tutorial: watershed of the Sobel gradient from markers
-    from skimage import filters, segmentation
-
-    img = skdata.coins()
-    markers = np.zeros(img.shape, int)
-    markers[img < 30] = 1
-    markers[img > 150] = 2
-    seg = segmentation.watershed(filters.sobel(img), markers) == 2
-    seg = ndimage.binary_opening(ndimage.binary_fill_holes(seg), iterations=2)
-    lab, n = ndimage.label(seg)
-    return [lab == k for k in range(1, n + 1)]
-
-
 @pytest.fixture(scope="module")
 def masks():
-    m = _coin_masks()
+    m = coin_masks()
     assert len(m) == 24
     return m
 
