@@ -3,8 +3,10 @@
 Calibrates the model file's free parameters, measures each candidate effect's signature
 (DEM runs at its probe strength), and ranks the candidates: fitted strength with its
 interval, fraction of the remaining residual explained, delta-BIC, identifiability,
-confusable pairs and the condition that would separate them; or says "no effect needed"
-or "unexplained" with the condition the residual still follows.
+confusable pairs and the condition that would separate them; says "partly explained" when
+the best candidate explains most of the residual but what it leaves is above the noise
+(add it, then diagnose again), "no effect needed", or "unexplained" with the condition the
+residual still follows.
 """
 
 from __future__ import annotations

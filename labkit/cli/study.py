@@ -10,6 +10,8 @@ __all__ = ["register", "run"]
 
 
 def register(subparsers) -> None:
+    from labkit.study.studyfile import PRESETS
+
     p = subparsers.add_parser(
         "study", help="run the whole chain on a study folder and write its HTML report",
         description="Run sieve -> G_s -> shape -> repose photos -> clumps -> DEM calibration "
@@ -20,8 +22,10 @@ def register(subparsers) -> None:
                     "the DEM could not finish) is reported on the page; the rest of the study "
                     "completes and the exit code is 1.")
     p.add_argument("dir", metavar="DIR", help="study folder holding study.toml (or the file)")
-    p.add_argument("--preset", choices=["quick", "paper"], default=None,
-                   help="DEM preset: quick (a few hundred grains, for demos) or paper (the "
+    p.add_argument("--preset", choices=list(PRESETS), default=None,
+                   help="DEM preset: quick (150-200 grains: shows the chain works, its "
+                        "angles are not for quoting), standard (500 / 1,000 grains settled "
+                        "to rest, 6 seeds a point: the numbers to quote) or paper (the "
                         "thesis's 2000 / 1251 grains); default: the study file's")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="Dask distributed scheduler address (tcp://host:8786) for the DEM "

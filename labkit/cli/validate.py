@@ -99,19 +99,6 @@ def _effects(values) -> list[str]:
     return out
 
 
-def _strengths(diag) -> dict:
-    out = {}
-    if diag is None:
-        return out
-    for c in diag.ranking:
-        if c.levels == (None,):
-            out[c.name] = float(c.strength[0])
-        else:
-            out[c.name] = {str(lv): float(v) for lv, v in zip(c.levels, c.strength,
-                                                              strict=True)}
-    return out
-
-
 def run(args) -> int:
     from labkit.validation.history import load_history, record_step, table_hash
     from labkit.validation.modelfile import write_model
@@ -144,7 +131,8 @@ def run(args) -> int:
             "bias_deg": summ["bias_deg"], "chi2": summ["chi2"], "dof": summ["dof"],
             "parameters": summ["parameters"], "verdict": summ.get("verdict"),
             "best": summ.get("best"), "message": summ.get("message"),
-            "strengths": _strengths(result.diagnosis),
+            "strengths": (result.diagnosis.strengths()
+                          if result.diagnosis is not None else {}),
             "start_values": result.calibration.warm_start_values(),
             "runs": result.calibration.n_runs}
     steps = record_step(out, step, th)

@@ -541,6 +541,110 @@ def _diagnose_section(d, out) -> str:
             + (f"<ul>{notes}</ul>" if notes else "") + _file_figures(d, out))
 
 
+def _loop_section(d, out) -> str:
+    """The effect loop's history: each step's effects, error and verdict."""
+    if not d:
+        return ""
+    from labkit.study.loop import interval_text
+
+    rows = []
+    for h in d.get("history", []):
+        bounds = h.get("parameter_bounds") or {}
+        se = h.get("parameter_se") or {}
+        params = "; ".join(
+            f"{_e(k)} = {_e(interval_text(v, se.get(k), *(bounds.get(k) or (None, None))))}"
+            for k, v in (h.get("parameters") or {}).items())
+        rows.append([_e(h.get("label")), _num(h.get("rmse_deg")), _num(h.get("bias_deg")),
+                     _num(h.get("chi2"), 1) + " / " + _num(h.get("dof"), 0),
+                     _num(h.get("runs"), 0), params, _e(h.get("verdict") or ""),
+                     _e(h.get("note") or "")])
+    stop = d.get("stopped")
+    return ("<h2 id=\"effect\">The effect loop: add what the diagnosis names, re-calibrate"
+            "</h2>"
+            + (f"<p>Stopped: {_e(stop)}.</p>" if stop else "")
+            + _table(["step", "RMSE deg", "bias deg", "chi2 / dof", "new DEM runs",
+                      "calibrated values (95 % interval)", "verdict", "note"], rows)
+            + _file_figures(d, out))
+
+
+#: What the quick preset's angles are and are not (measured, benchmarks/README.md).
+_QUICK_CAVEAT = (
+    "Preset quick: heaps of 150-200 grains stopped before they are fully at rest; their "
+    "angle scatters 3-6 deg from seed to seed and barely follows friction, so the model "
+    "angles, calibrated values and errors below show that the chain runs, not numbers a "
+    "lab could quote. Run the study with --preset standard for those (seed-mean standard "
+    "error about 0.5 deg on uniform heaps; the README gives its time).")
+
+
+def _summary_section(ok, preset: str) -> str:
+    """What the study concluded, per sand and grading, before the detail sections."""
+    from labkit.study.loop import interval_text
+
+    cal = ok.get("calibrate", {})
+    val = (ok.get("validate") or {}).get("study")
+    loop = (ok.get("effect") or {}).get("study")
+    diag = (ok.get("diagnose") or {}).get("study")
+    if not cal and not val:
+        return ""
+    before = {(r["sand"], r["grading"]): r for r in (val or {}).get("rows", [])}
+    after_rows = (loop or {}).get("rows_after") if loop and loop.get("added") else None
+    after = {(r["sand"], r["grading"]): r for r in (after_rows or [])}
+    added = (loop or {}).get("added") or []
+    final = (loop or {}).get("final") or {}
+    rows = []
+    for sand, d in cal.items():
+        for g in d.get("gradings", []):
+            key = (sand, g.get("grading"))
+            lo, hi = (g.get("bracket") or [None, None])
+            if g.get("value") is not None and g["value"] == g["value"]:
+                alone = interval_text(g["value"], g.get("uncertainty"), lo, hi)
+            elif g.get("status") == "not_bracketed":
+                pts = [p["mean_deg"] for p in g.get("curve", [])]
+                alone = ("cannot reach it: model " + (f"{min(pts):.1f}-{max(pts):.1f} deg"
+                                                      if pts else "no pour"))
+            else:
+                alone = g.get("status") or "not calibrated"
+            b, a = before.get(key, {}), after.get(key, {})
+            last = a or b
+            if not last:
+                verdict = "not in the fit"
+            elif last.get("flag"):
+                verdict = f"disagrees (z = {last.get('z', float('nan')):+.1f})"
+            else:
+                verdict = "agrees within the uncertainty"
+            rows.append([_e(sand), _e(g.get("grading")), _num(g.get("lab_deg"), 1),
+                         _e(alone), _num(b.get("predicted_deg"), 1),
+                         _num(b.get("residual_deg"), 1),
+                         _e(", ".join(added) if added else "none"),
+                         _num(a.get("predicted_deg"), 1) if a else "&ndash;",
+                         _num(a.get("residual_deg"), 1) if a else "&ndash;", _e(verdict)])
+    lines = []
+    if val:
+        lines.append(f"Friction alone (calibrated per sand over both gradings): RMSE "
+                     f"{_num(val.get('rmse_deg'))} deg, bias {_num(val.get('bias_deg'))} deg.")
+    if diag:
+        lines.append(f"Diagnosis: {_e(diag.get('verdict', ''))}.")
+    if loop and added:
+        bounds = final.get("parameter_bounds") or {}
+        se = final.get("parameter_se") or {}
+        vals = "; ".join(
+            f"{_e(k)} = {_e(interval_text(v, se.get(k), *(bounds.get(k) or (None, None))))}"
+            for k, v in (final.get("parameters") or {}).items())
+        lines.append(f"Added {_e(', '.join(added))} and re-calibrated: RMSE "
+                     f"{_num(final.get('rmse_deg'))} deg, bias {_num(final.get('bias_deg'))} "
+                     f"deg. Calibrated values (95 % interval): {vals}.")
+        lines.append(f"After it: {_e(final.get('verdict') or '')}.")
+    if loop and loop.get("stopped"):
+        lines.append(f"The loop stopped: {_e(loop['stopped'])}.")
+    caveat = (f'<div class="fail-box">{_e(_QUICK_CAVEAT)}</div>' if preset == "quick"
+              else "")
+    return ('<h2 id="summary">What the study concluded</h2>' + caveat
+            + "".join(f"<p>{x}</p>" for x in lines)
+            + _table(["sand", "grading", "lab deg", "friction alone (95 %)",
+                      "model, friction alone", "residual", "effect added",
+                      "model after", "residual after", "verdict"], rows, left=2))
+
+
 # ----------------------------------------------------------------------------- page
 def build_report(run: dict, study, out, *, title: str | None = None) -> Path:
     """Write ``OUT/report.html`` from a chain run and return its path.
@@ -580,6 +684,7 @@ def build_report(run: dict, study, out, *, title: str | None = None) -> Path:
             + (f"; chain time {secs:.0f} s" if secs is not None else "")
             + f"; {n_fail} failed, {n_skip} skipped tasks.")
     sections = [
+        _summary_section(ok, run.get("preset", study.preset)),
         _status_section(tasks, sands, steps),
         _sieve_section(ok.get("sieve", {}), out),
         _gs_section(ok.get("gs", {}), ref, out),
@@ -589,6 +694,7 @@ def build_report(run: dict, study, out, *, title: str | None = None) -> Path:
         _calibration_section(ok.get("calibrate", {}), ref, out),
         _validate_section(ok.get("validate", {}).get("study"), out),
         _diagnose_section(ok.get("diagnose", {}).get("study"), out),
+        _loop_section(ok.get("effect", {}).get("study"), out),
     ]
     plt.close("all")
     page = ("<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\">"

@@ -59,8 +59,10 @@ from labkit.errors import InputError
 __all__ = ["PRESETS", "GRADINGS", "SandSpec", "ModelSpec", "Study", "load_study"]
 
 #: DEM presets understood by the virtual repose test (issue 7): ``quick`` is a few hundred
-#: grains for demos and tests, ``paper`` the thesis's counts (2000 uniform, 1251 mixed).
-PRESETS = ("quick", "paper")
+#: grains for demos and tests, ``standard`` 500 / 1,000 grains settled to rest (the
+#: precision preset, labkit.simulate.config), ``paper`` the thesis's counts (2000 uniform,
+#: 1251 mixed).
+PRESETS = ("quick", "standard", "paper")
 
 #: Gradings of the thesis (sec. 5.3): uniform No.16-40 and the "well graded" mix.
 GRADINGS = ("uniform", "well")
@@ -68,7 +70,7 @@ GRADINGS = ("uniform", "well")
 _STUDY_KEYS = {"name", "seed", "preset", "reference"}
 _MEAS_KEYS = {"file", "repeatability_deg"}
 _MODEL_KEYS = {"calibrate", "per", "bounds", "balls_per_clump", "templates", "effects",
-               "candidates", "seeds", "model_file", "size_convention"}
+               "candidates", "seeds", "model_file", "size_convention", "max_effects"}
 _SAND_KEYS = {"name", "sieve_sheet", "sieve_samples", "gs_sheet", "gs_sample", "grain_photos",
               "px_per_mm", "pile_photos", "pile_px_per_mm", "pile_manifest"}
 
@@ -259,6 +261,9 @@ class ModelSpec:
         keeps the quick preset's time step stable; ``diameter`` is the physical reading.
     model_file : Path or None
         A model TOML in issue 8's format; when given it is used as is.
+    max_effects : int
+        Most effects the study's loop adds, one at a time, each where the diagnosis names
+        it (:mod:`labkit.study.loop`); 0 stops at the diagnosis.
     """
 
     calibrate: str = "friction"
@@ -271,6 +276,7 @@ class ModelSpec:
     seeds: int | None = None
     size_convention: str = "radius"
     model_file: Path | None = None
+    max_effects: int = 1
 
     @classmethod
     def from_dict(cls, d: dict, root: Path, file=None) -> ModelSpec:
@@ -302,6 +308,9 @@ class ModelSpec:
                                       integer=True)
         if "seeds" in d:
             kw["seeds"] = _number(d["seeds"], "seeds", file, lo=1, hi=100, integer=True)
+        if "max_effects" in d:
+            kw["max_effects"] = _number(d["max_effects"], "max_effects", file, lo=0, hi=10,
+                                        integer=True)
         for key in ("effects", "candidates"):
             if key in d:
                 v = d[key]
@@ -340,7 +349,8 @@ class Study:
     seed : int
         Seed of every random step (DEM packing, clump orientation); recorded in the report.
     preset : str
-        Default DEM preset (``quick`` or ``paper``); the CLI's ``--preset`` overrides it.
+        Default DEM preset (``quick``, ``standard`` or ``paper``); the CLI's ``--preset``
+        overrides it.
     sands : tuple of SandSpec
     measurements : Path or None
         Lab angle table (CSV): ``sand, grading, repose_deg`` and optional

@@ -24,7 +24,7 @@ from labkit.validation.measurements import (
 )
 from labkit.validation.modelfile import Candidate, FreeParameter, ModelFile, read_model, write_model
 from labkit.validation.synth import read_design, synthesize
-from labkit.validation.workflow import Validation, add_effects, validate
+from labkit.validation.workflow import EffectLoop, Validation, add_effects, effect_loop, validate
 
 __all__ = [
     "CandidateResult", "Confusion", "Diagnosis", "Signature", "covariate_association",
@@ -32,5 +32,5 @@ __all__ = [
     "Parameterization", "Predictor", "calibrate", "metrics", "load_history", "record_step",
     "DEFAULT_REPEATABILITY_DEG", "MeasurementTable", "read_measurements", "Candidate",
     "FreeParameter", "ModelFile", "read_model", "write_model", "read_design", "synthesize",
-    "Validation", "add_effects", "validate",
+    "EffectLoop", "Validation", "add_effects", "effect_loop", "validate",
 ]

@@ -38,8 +38,11 @@ candidate (``k`` strength values):
 The verdict is "no effect needed" when the calibrated model is consistent with the noise
 (chi-square p-value >= :data:`P_CONSISTENT`) and no candidate reaches
 :data:`DELTA_BIC_STRONG`; "effect" when the best candidate reaches it and leaves a residual
-consistent with the noise or explains at least :data:`EXPLAINED_ENOUGH` of it;
-"unexplained" otherwise, naming the condition the residual still follows most.
+consistent with the noise or explains at least :data:`EXPLAINED_ENOUGH` of it; "partly
+explained" when it explains at least :data:`EXPLAINED_PART` and what it leaves is above the
+noise (the effect to add next; the message says what the rest follows); "unexplained"
+otherwise, naming the condition the residual still follows most when that association is
+significant (p < :data:`P_FOLLOWS`).
 
 References
 ----------
@@ -73,7 +76,8 @@ from labkit.validation.modelfile import Candidate, ModelFile
 
 __all__ = ["Signature", "CandidateResult", "Confusion", "Diagnosis", "diagnose",
            "measure_signatures", "covariate_association", "DELTA_BIC_STRONG",
-           "CONFUSABLE_COS", "P_CONSISTENT", "EXPLAINED_ENOUGH", "IDENTIFIABLE_MIN",
+           "CONFUSABLE_COS", "P_CONSISTENT", "EXPLAINED_ENOUGH", "EXPLAINED_PART",
+           "P_FOLLOWS", "IDENTIFIABLE_MIN",
            "DEFAULT_SEPARATORS"]
 
 #: delta-BIC at or below which a candidate is strong evidence (Kass & Raftery 1995: 6-10).
@@ -85,6 +89,11 @@ P_CONSISTENT = 0.01
 #: Fraction of the remaining residual a candidate must explain to be named when the
 #: residual left after it is still above the noise.
 EXPLAINED_ENOUGH = 0.75
+#: Fraction of the remaining residual the best candidate must explain to be named as
+#: "partly explained" (the next effect to add, with more left above the noise).
+EXPLAINED_PART = 0.5
+#: p-value below which the residual is said to follow a recorded condition.
+P_FOLLOWS = 0.05
 #: Identifiability below which a candidate is reported as invisible to these tests.
 IDENTIFIABLE_MIN = 0.15
 
@@ -204,6 +213,18 @@ class Diagnosis:
             if c.name == name:
                 return c
         raise KeyError(name)
+
+    def strengths(self) -> dict:
+        """Fitted strength of every candidate: name -> value, or name -> {level: value} for
+        a per-level candidate (where ``ModelFile.with_effect`` starts it)."""
+        out: dict = {}
+        for c in self.ranking:
+            if c.levels == (None,):
+                out[c.name] = float(c.strength[0])
+            else:
+                out[c.name] = {str(lv): float(v) for lv, v in zip(c.levels, c.strength,
+                                                                  strict=True)}
+        return out
 
     def to_dict(self) -> dict:
         return {"verdict": self.verdict, "best": self.best, "message": self.message,
@@ -411,21 +432,43 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
         msg = (f"no effect needed: the calibrated model fits within the noise "
                f"(chi2 {chi2_0:.1f} on {dof0} dof, p = {p0:.2f})"
                + (f"; best candidate {best.name} delta-BIC {best.delta_bic:+.1f}" if best else ""))
-    elif strong and (best.p_after >= P_CONSISTENT or best.explained >= EXPLAINED_ENOUGH):
-        verdict, name = "effect", best.name
+    elif strong and (best.p_after >= P_CONSISTENT or best.explained >= EXPLAINED_PART):
         lv = _strength_text(best)
-        msg = (f"missing effect: {best.name} ({best.param} = {lv}), explains "
-               f"{100 * best.explained:.0f} % of the residual the calibration leaves, "
-               f"delta-BIC {best.delta_bic:+.1f}")
+        name = best.name
+        remains = best.p_after < P_CONSISTENT
+        if remains and best.explained < EXPLAINED_ENOUGH:
+            verdict = "partly explained"
+            msg = (f"partly explained: {best.name} ({best.param} = {lv}) explains "
+                   f"{100 * best.explained:.0f} % of the residual the calibration leaves "
+                   f"(delta-BIC {best.delta_bic:+.1f})")
+        else:
+            verdict = "effect"
+            msg = (f"missing effect: {best.name} ({best.param} = {lv}), explains "
+                   f"{100 * best.explained:.0f} % of the residual the calibration leaves, "
+                   f"delta-BIC {best.delta_bic:+.1f}")
         conf = [c for c in confusions if best.name in (c.a, c.b)]
         if conf:
             msg += "; " + "; ".join(c.advice() for c in conf)
+        if remains:
+            # what the named effect leaves is still above the noise: say what it follows,
+            # so the next effect is found one step at a time
+            after = r_perp - projected[best.name] @ (best.strength - _off(signatures,
+                                                                          best.name))
+            assoc = covariate_association(after * sig, covariates) \
+                if covariates is not None else []
+            follows = next((a for a in assoc if a["p_value"] < P_FOLLOWS), None)
+            msg += (f"; something else remains (p = {best.p_after:.2g} after it)"
+                    + (f", following {follows['covariate']} ({follows['test']} "
+                       f"{follows['signed']:+.2f}, p = {follows['p_value']:.2g})"
+                       if follows else "")
+                    + ": add it and diagnose again")
     else:
         verdict, name = "unexplained", None
         after = r_perp if best is None or not strong else \
             r_perp - projected[best.name] @ (best.strength - _off(signatures, best.name))
         assoc = covariate_association(after * sig, covariates) if covariates is not None else []
-        follows = assoc[0] if assoc else None
+        # a column is named only when the association is significant (p < P_FOLLOWS)
+        follows = next((a for a in assoc if a["p_value"] < P_FOLLOWS), None)
         msg = (f"unexplained: the residual is above the noise (chi2 {chi2_0:.1f} on {dof0} "
                f"dof, p = {p0:.2g}) and no candidate explains it")
         if best is not None:

@@ -143,10 +143,7 @@ def run_hidden(predict, model: ModelFile, design: pd.DataFrame, case: HiddenCase
         if d.verdict != "effect":
             failures.append(f"verdict {d.verdict!r}")
         cr = d.result(case.hidden)
-        if cr.levels == (None,):
-            diag = float(cr.strength[0])
-        else:
-            diag = {str(lv): float(v) for lv, v in zip(cr.levels, cr.strength, strict=True)}
+        diag = d.strengths()[case.hidden]
         m2 = add_effects(model, [case.hidden], {case.hidden: diag})
         m2 = m2.with_start(res.calibration.warm_start_values())
         after = validate(predict, m2, table, seeds=seeds, max_iter=after_iter,

@@ -6,7 +6,7 @@ predictor, so the same workflow runs on the DEM or on any other model.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,7 +17,7 @@ from labkit.validation.fit import Calibration, Predictor, calibrate, metrics
 from labkit.validation.measurements import MeasurementTable
 from labkit.validation.modelfile import ModelFile
 
-__all__ = ["Validation", "validate", "DISAGREE_K", "add_effects"]
+__all__ = ["Validation", "validate", "DISAGREE_K", "add_effects", "EffectLoop", "effect_loop"]
 
 #: A row disagrees when |measured - predicted| exceeds this many combined standard
 #: uncertainties (measurement sd and the standard error of the seed mean): 2 ~ 95 %.
@@ -108,3 +108,65 @@ def validate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
     return Validation(table=table, model=model, calibration=cal,
                       metrics=metrics(table.y, cal.predicted), diagnosis=diag,
                       signatures=tuple(sigs), effects=tuple(model.added))
+
+
+@dataclass(frozen=True)
+class EffectLoop:
+    """What :func:`effect_loop` did: ``steps`` holds one :class:`Validation` per effect
+    added (in order, each with its own diagnosis), ``effects`` their names, ``stopped``
+    why the loop ended."""
+
+    steps: tuple[Validation, ...]
+    effects: tuple[str, ...]
+    stopped: str
+
+
+def effect_loop(refit: Callable[[tuple, dict, dict], Validation], first: Validation, *,
+                max_effects: int = 1) -> EffectLoop:
+    """Add the effect each diagnosis names, one at a time, re-calibrating after each.
+
+    Parameters
+    ----------
+    refit : callable
+        ``refit(effects, starts, warm) -> Validation``: the model with ``effects`` switched
+        on, each starting at ``starts[name]`` (the strength the diagnosis fitted) and every
+        other calibrated parameter at ``warm`` (:meth:`Calibration.warm_start_values` of the
+        previous step), calibrated and diagnosed.
+    first : Validation
+        The base model's validation, with its diagnosis.
+    max_effects : int
+        Most effects added.
+
+    The loop stops when a diagnosis names no effect (its verdict says why), names one
+    already added, when ``max_effects`` are in, or when an added effect did not lower the
+    chi-square (the step is kept in ``steps`` so the report shows it).
+    """
+    if first.diagnosis is None:
+        raise ValueError("effect_loop needs a validation with its diagnosis")
+    steps: list[Validation] = []
+    effects: list[str] = []
+    starts: dict = {}
+    last = first
+    while True:
+        d = last.diagnosis
+        if d is None or d.best is None:
+            verdict = d.verdict if d is not None else "no diagnosis"
+            stopped = f"the diagnosis names no effect to add ({verdict})"
+            break
+        if d.best in effects:
+            stopped = f"the diagnosis names {d.best} again, already added"
+            break
+        if len(effects) >= max_effects:
+            stopped = (f"the diagnosis names {d.best}; the loop adds at most {max_effects} "
+                       "effect(s)")
+            break
+        effects.append(d.best)
+        starts[d.best] = d.strengths()[d.best]
+        res = refit(tuple(effects), dict(starts), last.calibration.warm_start_values())
+        steps.append(res)
+        if not res.calibration.chi2 < last.calibration.chi2:
+            stopped = (f"adding {d.best} did not lower the chi-square "
+                       f"({last.calibration.chi2:.1f} -> {res.calibration.chi2:.1f})")
+            break
+        last = res
+    return EffectLoop(steps=tuple(steps), effects=tuple(effects), stopped=stopped)

@@ -102,8 +102,9 @@ def test_residual_no_candidate_explains_is_unexplained_and_names_the_condition()
 
 def test_signature_noise_is_counted_in_what_is_left():
     # residual = 0.5 x (tilt, 42 in chi2 after the offset) + a bend orthogonal to 1 and x
-    # (20 in chi2): the tilt explains 42 / 62 = 68 %, and what it leaves (chi2 20 on
-    # 8 - 1 - 1 = 6 dof, p = 0.003) is above the noise, so it is not named ...
+    # (20 in chi2): the tilt explains 42 / 62 = 68 % (>= EXPLAINED_PART 0.5, < 0.75), and
+    # what it leaves (chi2 20 on 8 - 1 - 1 = 6 dof, p = 0.003) is above the noise, so it is
+    # "partly explained": the tilt is the effect to add, and something else remains ...
     xc = X - X.mean()
     bend = xc**2 - (xc**2).mean()
     bend -= (bend @ xc) / (xc @ xc) * xc
@@ -114,7 +115,8 @@ def test_signature_noise_is_counted_in_what_is_left():
     top = d.ranking[0]
     assert top.explained == pytest.approx(42 / 62, rel=1e-9)
     assert top.p_after == pytest.approx(stats.chi2.sf(20, 6), rel=1e-9)
-    assert d.verdict == "unexplained"
+    assert d.verdict == "partly explained" and d.best == "tilt"
+    assert "something else remains (p = 0.0028 after it)" in d.message
     # ... unless the tilt's signature was measured with a standard error of 1 deg per unit:
     # its fitted contribution 0.5 x then carries 0.5 deg of seed noise, the rows' variance
     # is 0.25 + 0.25 and what is left is chi2 20 x 0.25 / 0.5 = 10 (p = 0.12)
@@ -123,6 +125,22 @@ def test_signature_noise_is_counted_in_what_is_left():
     assert top.strength[0] == pytest.approx(0.5, rel=1e-9)
     assert top.p_after == pytest.approx(stats.chi2.sf(10, 6), rel=1e-9)
     assert d.verdict == "effect" and d.best == "tilt"
+
+
+def test_effect_that_leaves_something_says_what_the_rest_follows():
+    # residual = 1.0 x tilt (chi2 4 x 42 = 168 after the offset) + the bend of the test above
+    # (chi2 20), the bend carried by a recorded column: the tilt explains 168 / 188 = 89 %
+    # (>= EXPLAINED_ENOUGH), so it is the effect; what it leaves (p = 0.003) follows "bend"
+    xc = X - X.mean()
+    bend = xc**2 - (xc**2).mean()
+    bend -= (bend @ xc) / (xc @ xc) * xc
+    bend *= math.sqrt(20) * 0.5 / np.linalg.norm(bend)
+    cov = pd.DataFrame({"bend": bend, "noise_col": [1.0, 3, 2, 5, 4, 3, 1, 2]})
+    d = diagnose(xc + bend, np.full(N, 0.5), ONE[:, None], [sig("tilt", X)], cov)
+    assert d.ranking[0].explained == pytest.approx(168 / 188, rel=1e-9)
+    assert d.verdict == "effect" and d.best == "tilt"
+    assert "something else remains (p = 0.0028 after it), following bend (pearson +1.00" \
+        in d.message
 
 
 def test_implausible_strength_is_not_named():

@@ -192,3 +192,39 @@ def test_an_effect_along_a_parameter_stuck_on_its_bound_is_still_seen():
     assert res.diagnosis.best == "k"
     # the whole 4 deg residual over 20 deg per unit
     assert float(res.diagnosis.result("k").strength[0]) == pytest.approx(0.2, abs=1e-6)
+
+
+def _refit(model, table):
+    def refit(effects, starts, warm):
+        m = add_effects(model, effects, starts)
+        return validate(toy_predict, m.with_start({k: v for k, v in warm.items()
+                                                   if k in {p.name for p in m.calibrate}}),
+                        table)
+    return refit
+
+
+def test_effect_loop_adds_the_named_effect_and_stops_at_the_noise():
+    from labkit.validation import effect_loop
+
+    table, model, res = run_case(truth(effects={"rolling_resistance": {"mu_r": 0.1}}))
+    loop = effect_loop(_refit(model, table), res, max_effects=3)
+    assert loop.effects == ("rolling_resistance",)
+    after = loop.steps[-1]
+    # the re-fit recovers the truth (0.1) within 30 % and the error falls to the noise
+    # (0.5 deg x the 1.5 criterion of the hidden-effect check)
+    fitted = after.calibration.params["effects.rolling_resistance.mu_r"]
+    assert abs(fitted - 0.1) <= 0.03
+    assert after.metrics["rmse_deg"] <= 0.75 < res.metrics["rmse_deg"]
+    assert after.diagnosis.verdict == "no effect needed"
+    assert loop.stopped.startswith("the diagnosis names no effect to add (no effect needed")
+
+
+def test_effect_loop_respects_max_effects_and_nothing_to_add():
+    from labkit.validation import effect_loop
+
+    table, model, res = run_case(truth(effects={"rolling_resistance": {"mu_r": 0.1}}))
+    loop = effect_loop(_refit(model, table), res, max_effects=0)
+    assert loop.steps == () and "at most 0 effect" in loop.stopped
+    table, model, res = run_case(truth())
+    loop = effect_loop(_refit(model, table), res, max_effects=2)
+    assert loop.steps == () and "(no effect needed)" in loop.stopped
