@@ -46,8 +46,15 @@ def run(args) -> int:
         for c in d.ranking:
             r = c.as_row()
             print(f"  {r['rank']}. {r['effect']:<22s} dBIC {r['delta_bic']:+8.1f}  explained "
-                  f"{100 * r['explained']:5.1f} %  identifiability {r['identifiability']:.2f}"
-                  f"  strength {r['strength']}  {r['note']}")
+                  f"{100 * r['explained']:5.1f} %  cross-validated "
+                  f"{100 * r['cv_explained']:6.1f} %  identifiability "
+                  f"{r['identifiability']:.2f}  strength {r['strength']}  {r['note']}")
+        replaced = stats.get("substituted_runs") or []
+        if replaced:
+            print(f"{len(replaced)} run(s) replaced by another seed (the row's seeds are "
+                  "then not shared with the other rows):")
+            for x in replaced:
+                print(f"  {x}")
         for c in d.confusions:
             print("  " + c.advice())
         print(f"written: {out / 'diagnosis.csv'}, {out / 'diagnosis.json'}")

@@ -37,8 +37,9 @@ def add_run_options(p) -> None:
                         "candidate effects")
     p.add_argument("--repeatability", type=float, default=0.5, metavar="DEG",
                    help="lab repeatability where repose_sd_deg is missing, deg (default 0.5)")
-    p.add_argument("--seeds", default=None, metavar="LIST",
-                   help="DEM seeds per row, comma separated (default: the model file's)")
+    p.add_argument("--seeds", default=None, metavar="N|LIST",
+                   help="DEM seeds per row: N means seeds 0..N-1 (as in labkit dem repose), "
+                        "a comma list (1,2,5) those seeds; default: the model file's")
     p.add_argument("--store", default=None, metavar="PATH",
                    help="SQLite store of DEM runs (default OUT/runs.sqlite); runs already "
                         "there are reused")
@@ -69,11 +70,18 @@ def register(subparsers) -> None:
 def _seeds(text):
     if text is None:
         return None
+    text = str(text).strip()
     try:
-        seeds = [int(s) for s in str(text).split(",") if s.strip()]
+        if "," not in text:
+            # a count, as everywhere else (labkit dem repose --seeds N)
+            n = int(text)
+            if n < 1:
+                raise InputError(f"--seeds N needs N >= 1, got {n}", field="--seeds")
+            return list(range(n))
+        seeds = [int(s) for s in text.split(",") if s.strip()]
     except ValueError:
-        raise InputError(f"--seeds takes integers separated by commas, got {text!r}",
-                         field="--seeds") from None
+        raise InputError(f"--seeds takes a count N or integers separated by commas, got "
+                         f"{text!r}", field="--seeds") from None
     if not seeds or any(s < 0 for s in seeds):
         raise InputError("--seeds needs at least one integer >= 0", field="--seeds")
     return seeds
@@ -149,15 +157,21 @@ def run(args) -> int:
             doc["diagnosis"] = result.diagnosis.to_dict()
         emit_json(doc)
     else:
-        print_summary(result, steps, files)
+        print_summary(result, steps, files, replaced=extra.get("substituted_runs") or ())
     return 0
 
 
-def print_summary(result, steps, files, stream=None) -> None:
-    """Human summary: metrics, parameters, step path, diagnosis."""
+def print_summary(result, steps, files, stream=None, replaced=()) -> None:
+    """Human summary: metrics, parameters, step path, diagnosis, and the runs that were
+    replaced by another seed (a run the engine could not finish or that gave no angle)."""
     stream = stream or sys.stdout
     s = result.summary()
     w = stream.write
+    if replaced:
+        w(f"{len(replaced)} run(s) replaced by another seed (the row's seeds are then not "
+          "shared with the other rows):\n")
+        for r in replaced:
+            w(f"  {r}\n")
     w(f"effects added: {', '.join(result.effects) or 'none'}\n")
     w(f"RMSE {s['rmse_deg']:.2f} deg  MAE {s['mae_deg']:.2f} deg  bias {s['bias_deg']:+.2f} deg"
       f"  chi2 {s['chi2']:.1f}/{s['dof']}  rows disagreeing: {s['n_disagree']}/{s['n']}\n")
@@ -171,7 +185,7 @@ def print_summary(result, steps, files, stream=None) -> None:
         for c in result.diagnosis.ranking:
             r = c.as_row()
             w(f"  {r['rank']}. {r['effect']:<22s} dBIC {r['delta_bic']:+8.1f}  explained "
-              f"{100 * r['explained']:5.1f} %  identifiability {r['identifiability']:.2f}"
-              f"  strength {r['strength']}\n")
+              f"{100 * r['explained']:5.1f} %  cross-validated {100 * r['cv_explained']:6.1f} %"
+              f"  identifiability {r['identifiability']:.2f}  strength {r['strength']}\n")
     if "report" in files:
         w(f"report: {files['report']}\n")

@@ -463,7 +463,10 @@ def _drum_run(config, cfg, seed, grains, spec, effects, *, keep_arrays, png_path
                             contact=spec, geometry=geom, effects=effects,
                             measure_turns=cfg.drum_turns, seed=seed, threads=threads)
     except Exception as exc:  # the engine's InstabilityError, a fill that does not fit
-        raise ComputationError(f"{cfg.label()} seed {seed}: {type(exc).__name__}: {exc}") \
+        # the engine names its own argument; the user sets labkit's option
+        text = str(exc).replace("lower fill_fraction", "lower drum_fill (now "
+                                f"{geom.fill_fraction:g})")
+        raise ComputationError(f"{cfg.label()} seed {seed}: {type(exc).__name__}: {text}") \
             from exc
     warnings = _overlap_warning(res.peak_overlap)
     if not math.isfinite(res.mean_deg):

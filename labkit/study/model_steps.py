@@ -350,6 +350,7 @@ def _diagnose_run(ctx, target, upstream, workdir):
         cands.append({"effect": r["effect"], "strength": r["strength"],
                       "low": r["strength_lo"], "high": r["strength_hi"],
                       "explained_fraction": r["explained"], "score": r["delta_bic"],
+                      "cv_explained": r.get("cv_explained"),
                       "identifiability": r["identifiability"], "confusable_with": conf,
                       "note": r.get("note")})
     notes = [c["advice"] for c in d["confusable"]]

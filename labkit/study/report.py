@@ -102,6 +102,8 @@ def partial_failures(tasks) -> list[str]:
         for n in d.get("notes", []) or []:
             if t["step"] == "validate" and n.startswith("left out"):
                 out.append(f"validate: {n}")
+        for r in d.get("substituted_runs", []) or []:
+            out.append(f"{t['step']}: run replaced by another seed: {r}")
     return out
 
 
@@ -530,13 +532,15 @@ def _diagnose_section(d, out) -> str:
         return ""
     rows = [[_e(c.get("effect")), _num(c.get("strength"), 3),
              f"[{_num(c.get('low'), 3)}, {_num(c.get('high'), 3)}]",
-             _num(c.get("explained_fraction"), 2), _num(c.get("score"), 1),
+             _num(c.get("explained_fraction"), 2), _num(c.get("cv_explained"), 2),
+             _num(c.get("score"), 1),
              _num(c.get("identifiability"), 2), _e(", ".join(c.get("confusable_with") or []))]
             for c in d.get("candidates", [])]
     notes = "".join(f"<li>{_e(n)}</li>" for n in d.get("notes", []))
     return ("<h2 id=\"diagnose\">Diagnosis: which effect is missing</h2>"
             f"<p><b>{_e(d.get('verdict', ''))}</b></p>"
-            + _table(["effect", "strength", "interval", "residual explained", "score",
+            + _table(["effect", "strength", "interval", "residual explained",
+                      "held-out rows' error removed (cross-validated)", "score",
                       "identifiability", "confusable with"], rows)
             + (f"<ul>{notes}</ul>" if notes else "") + _file_figures(d, out))
 

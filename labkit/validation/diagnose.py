@@ -77,7 +77,7 @@ from labkit.validation.modelfile import Candidate, ModelFile
 __all__ = ["Signature", "CandidateResult", "Confusion", "Diagnosis", "diagnose",
            "measure_signatures", "covariate_association", "DELTA_BIC_STRONG",
            "CONFUSABLE_COS", "P_CONSISTENT", "EXPLAINED_ENOUGH", "EXPLAINED_PART",
-           "P_FOLLOWS", "IDENTIFIABLE_MIN",
+           "P_FOLLOWS", "IDENTIFIABLE_MIN", "loo_residuals", "cross_validated_explained",
            "DEFAULT_SEPARATORS"]
 
 #: delta-BIC at or below which a candidate is strong evidence (Kass & Raftery 1995: 6-10).
@@ -153,6 +153,8 @@ class CandidateResult:
     rank: int = 0
     note: str = ""
     plausible: bool = True
+    cv_explained: float = math.nan
+
 
     def as_row(self) -> dict:
         one = len(self.levels) == 1
@@ -163,7 +165,7 @@ class CandidateResult:
                 "strength_hi": fmt(self.strength_hi), "explained": self.explained,
                 "delta_bic": self.delta_bic, "identifiability": self.identifiability,
                 "signature_noise_ratio": self.noise_ratio, "plausible": self.plausible,
-                "note": self.note}
+                "cv_explained": self.cv_explained, "note": self.note}
 
 
 @dataclass(frozen=True)
@@ -288,6 +290,41 @@ def covariate_association(residual: np.ndarray, covariates: pd.DataFrame) -> lis
     return out
 
 
+def loo_residuals(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Leave-one-out residuals of the least-squares fit ``y ~ x`` (closed form: the fitted
+    residual over ``1 - h_ii``, ``h`` the hat matrix's diagonal), and which rows a fit on
+    the others can predict at all (``h_ii < 1``).
+
+    >>> x = np.ones((4, 1)); y = np.array([1.0, 2.0, 3.0, 6.0])
+    >>> e, ok = loo_residuals(x, y)   # row 4 held out: mean of 1, 2, 3 is 2, so 6 - 2 = 4;
+    >>> e.round(6).tolist(), ok.tolist()   # row 1: 1 - mean(2, 3, 6) = -2.667
+    ([-2.666667, -1.333333, 0.0, 4.0], [True, True, True, True])
+    """
+    y = np.asarray(y, float)
+    q = _orth(np.asarray(x, float).reshape(y.size, -1))
+    h = np.sum(q**2, axis=1) if q.shape[1] else np.zeros(y.size)
+    e = y - q @ (q.T @ y) if q.shape[1] else y.copy()
+    ok = h < 1.0 - 1e-8
+    out = np.full(y.size, np.nan)
+    out[ok] = e[ok] / (1.0 - h[ok])
+    return out, ok
+
+
+def cross_validated_explained(rw, jw, aw) -> float:
+    """Fraction of the leave-one-out prediction error (PRESS, in noise units) that adding
+    the signature columns ``aw`` to the calibrated parameters' ``jw`` removes: above 0 when
+    the candidate fitted on the other rows predicts each held-out row better than the
+    parameters alone, at or below 0 when it only fits the rows it saw. NaN when no row can
+    be held out."""
+    e0, ok0 = loo_residuals(jw, rw)
+    e1, ok1 = loo_residuals(np.hstack([jw, aw]), rw)
+    ok = ok0 & ok1
+    press0 = float(np.sum(e0[ok] ** 2))
+    if not ok.any() or press0 <= 0:
+        return math.nan
+    return 1.0 - float(np.sum(e1[ok] ** 2)) / press0
+
+
 def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
              covariates: pd.DataFrame | None = None, *,
              separators: dict | None = None) -> Diagnosis:
@@ -394,12 +431,14 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
                     + _vary(seps.get(s.name, ()), covariates))
         elif s.noise_ratio > 0.5:
             note = "signature noisy (raise probe strength or seeds)"
+        cv = cross_validated_explained(rw, jac / sig[:, None], sw[:, used]) \
+            if used.any() and ident > 1e-9 else math.nan
         results.append(CandidateResult(
             name=s.name, param=s.param, levels=tuple(s.levels), strength=strength,
             strength_lo=lo_i, strength_hi=hi_i, beta_se=se, plausible=plausible,
             explained=float(explained), delta_bic=float(dbic), chi2_after=chi2_c,
             p_after=p_after, identifiability=ident, noise_ratio=float(s.noise_ratio),
-            note=note))
+            note=note, cv_explained=float(cv)))
     results.sort(key=lambda c: (not c.plausible or c.identifiability < IDENTIFIABLE_MIN,
                                 c.delta_bic))
     results = [CandidateResult(**{**c.__dict__, "rank": i + 1}) for i, c in enumerate(results)]
@@ -426,6 +465,9 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
     best = results[0] if results else None
     strong = best is not None and best.identifiability >= IDENTIFIABLE_MIN and \
         best.plausible and best.delta_bic <= DELTA_BIC_STRONG
+    # a candidate that fits the rows it saw but predicts none it did not see fits noise
+    overfit = strong and math.isfinite(best.cv_explained) and best.cv_explained <= 0
+    strong = strong and not overfit
     follows = None
     if p0 >= P_CONSISTENT and not strong:
         verdict, name = "no effect needed", None
@@ -447,6 +489,7 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
                    f"{100 * best.explained:.0f} % of the residual the calibration leaves, "
                    f"delta-BIC {best.delta_bic:+.1f}")
         conf = [c for c in confusions if best.name in (c.a, c.b)]
+        msg += "; " + _cv_text(best)
         if conf:
             msg += "; " + "; ".join(c.advice() for c in conf)
         if remains:
@@ -473,7 +516,8 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
                f"dof, p = {p0:.2g}) and no candidate explains it")
         if best is not None:
             msg += (f" (best: {best.name}, {100 * best.explained:.0f} % explained, "
-                    f"delta-BIC {best.delta_bic:+.1f})")
+                    f"delta-BIC {best.delta_bic:+.1f}; {_cv_text(best)}"
+                    + (": it fits only the rows it was fitted on" if overfit else "") + ")")
         if follows:
             msg += (f"; it still follows {follows['covariate']} ({follows['test']} "
                     f"{follows['signed']:+.2f}, p = {follows['p_value']:.2g})")
@@ -487,6 +531,13 @@ def _off(signatures, name):
         if s.name == name:
             return s.off
     return 0.0
+
+
+def _cv_text(c: CandidateResult) -> str:
+    if not math.isfinite(c.cv_explained):
+        return "no row can be held out for cross-validation"
+    return (f"cross-validated {100 * c.cv_explained:.0f} % of the held-out rows' error "
+            "removed")
 
 
 def _strength_text(c: CandidateResult) -> str:

@@ -43,7 +43,8 @@ class DemPredictor:
         replacement is listed in ``substitutions`` (and so in the report). With none
         left, the predictor raises :class:`ComputationError`.
 
-    Attributes ``runs_new``, ``runs_cached`` and ``wall_s`` count what it did.
+    Attributes ``runs_new``, ``runs_cached`` and ``wall_s`` count what it did;
+    ``rows_shared`` the rows served by another row's identical configuration.
     """
 
     store: object = None
@@ -53,6 +54,7 @@ class DemPredictor:
     retries: int = 2
     runs_new: int = 0
     runs_cached: int = 0
+    rows_shared: int = 0
     wall_s: float = 0.0
     substitutions: list = field(default_factory=list)
 
@@ -69,26 +71,38 @@ class DemPredictor:
                                  field=exc.field) from None
         t0 = time.perf_counter()
         seeds = [int(x) for x in seeds]
+        # rows whose configurations are identical (they differ only in columns the model
+        # does not use) are simulated once and share the angles
+        from labkit.simulate.config import config_hash
+
+        keys = [config_hash(c) for c in cfgs]
+        first = {}
+        for i, k in enumerate(keys):
+            first.setdefault(k, i)
+        uniq = list(first.values())
+        self.rows_shared += len(cfgs) - len(uniq)
+        ucfgs = [cfgs[i] for i in uniq]
         try:
-            runs = run_many(cfgs, seeds, scheduler=self.scheduler, store=self.store,
+            runs = run_many(ucfgs, seeds, scheduler=self.scheduler, store=self.store,
                             progress=self.progress, workers=self.workers)
         except ComputationError:
             if self.store is None:
                 raise
             # the finished runs are in the store; redo the failed ones with other seeds
-            runs = [self._one(c, sd) for c in cfgs for sd in seeds]
+            runs = [self._one(c, sd) for c in ucfgs for sd in seeds]
         self.wall_s += time.perf_counter() - t0
         for r in runs:
             if r.cached:
                 self.runs_cached += 1
             else:
                 self.runs_new += 1
-        out = np.array([r.mean_deg for r in runs], float).reshape(len(cfgs), len(seeds))
+        out = np.array([r.mean_deg for r in runs], float).reshape(len(ucfgs), len(seeds))
         for i, s in np.argwhere(~np.isfinite(out)):
             run = runs[i * len(seeds) + s]
             why = "; ".join(run.warnings)   # the runner's "no angle: ..." is among them
-            out[i, s] = self._one(cfgs[i], seeds[s], first=1, why=why).mean_deg
-        return out
+            out[i, s] = self._one(ucfgs[i], seeds[s], first=1, why=why).mean_deg
+        row = {k: j for j, k in enumerate(first)}
+        return out[[row[k] for k in keys]]
 
     def _one(self, cfg, seed, first=0, why=None):
         """The run of ``cfg`` at ``seed``, or at the next replacement seed that finishes with
@@ -115,6 +129,7 @@ class DemPredictor:
 
     def stats(self) -> dict:
         return {"runs_new": self.runs_new, "runs_cached": self.runs_cached,
+                "rows_shared": self.rows_shared,
                 "dem_wall_s": self.wall_s, "substituted_runs": list(self.substitutions)}
 
 

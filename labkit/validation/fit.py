@@ -249,8 +249,13 @@ def evaluate(predict: Predictor, param: Parameterization, theta: np.ndarray, see
 #: buried in the seed scatter is a random sensitivity).
 DETECT_SE = 3.0
 MAX_WIDEN = 2
-#: Trial points per Levenberg-Marquardt step before the fit stops as converged.
+#: Trial points per Levenberg-Marquardt step before the fit stops (converged only when the
+#: linearised model expects no gain either).
 LM_TRIES = 4
+#: The line search after an accepted step tries the residual secant's minimum when it lies
+#: beyond this many steps, and never further than LINE_SEARCH_MAX steps.
+LINE_SEARCH_MIN = 1.3
+LINE_SEARCH_MAX = 4.0
 
 
 def shift_se(diff: np.ndarray, noise_se: float | None = None) -> float | None:
@@ -376,7 +381,13 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
     ``(J^T W^2 J)^-1`` times ``max(1, chi2/dof)`` (the Birge ratio, so an underfitting model
     widens its intervals). The Jacobian reported is the one of the last step (the parameters
     moved by less than its tolerance since). A finite-difference step whose change is lost
-    in the seed scatter is doubled first (:func:`shift_detectable`).
+    in the seed scatter is doubled first (:func:`shift_detectable`). After an accepted
+    step, a line search tries the step length that minimises the residuals' secant (the
+    residual taken linear in the length between the start and the step) when that lies
+    beyond ``LINE_SEARCH_MIN`` steps (a first-order step runs short where the response
+    flattens). The fit reports ``converged`` when a step changes the parameters or
+    chi-square by less than ``tol``, or when no trial step lowers chi-square and the
+    linearised model expects less than one unit of gain; otherwise it says why it stopped.
     """
     seeds = tuple(model.seeds if seeds is None else seeds)
     param = Parameterization.build(model, table)
@@ -445,8 +456,39 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
             # three near-identical steps
             lam = max(lam * 10.0, 1.0)
         if not accepted:
-            converged = True
+            # no trial lowered chi-square: a minimum only if the linearised model expects
+            # no real gain either (less than one unit of chi-square, the noise's scale)
+            d_gn = np.linalg.lstsq(jtj, g, rcond=1e-12)[0]
+            expect = float(g @ d_gn)
+            converged = expect < 1.0
+            if not converged:
+                warnings.append(
+                    f"stopped at chi2 {chi2:.1f}: no trial step lowered it although the "
+                    f"linearised model expects {expect:.1f} less; the seed scatter at the "
+                    "trial points hides the gain (more seeds) or the response is not smooth "
+                    "here")
             break
+        # line search along the accepted step, by the secant of the residuals: with the
+        # residual taken linear in the step length between the start and the step, its
+        # least-squares length is -r0.(r1 - r0) / |r1 - r0|^2; when that lies well beyond
+        # the step (a first-order step runs short on a response that flattens, e.g. a
+        # strength started from the diagnosis's linear estimate), try it (at most
+        # LINE_SEARCH_MAX steps long)
+        r0 = (y - runs.mean(axis=1)) / sig
+        dr = (y - runs_new.mean(axis=1)) / sig - r0
+        if float(dr @ dr) > 0:
+            alpha = min(-float(r0 @ dr) / float(dr @ dr), LINE_SEARCH_MAX)
+            if alpha > LINE_SEARCH_MIN:
+                t_ls = param.clip(theta + alpha * (t_new - theta))
+                try:
+                    runs_ls = evaluate(predict, param, t_ls, seeds)
+                except ComputationError:
+                    runs_ls = None
+                if runs_ls is not None:
+                    n_runs += runs_ls.size
+                    chi2_ls, sig_ls = chi2_of(runs_ls)
+                    if chi2_ls < chi2_new:
+                        t_new, runs_new, chi2_new, sig_new = t_ls, runs_ls, chi2_ls, sig_ls
         small = np.all(np.abs(t_new - theta) <= tol * param.step)
         gain = chi2 - chi2_new
         theta, runs, chi2, sig = t_new, runs_new, chi2_new, sig_new

@@ -184,8 +184,14 @@ def write_report(out_dir, result: Validation, steps: list[dict], *, title: str,
                         if len(assoc) else ""))
     c = result.calibration
     warn = "".join(f"<li>{html.escape(w)}</li>" for w in c.warnings)
+    replaced = list((extra or {}).get("substituted_runs") or [])
     info = "".join(f"<li>{html.escape(str(k))}: {html.escape(str(v))}</li>"
-                   for k, v in (extra or {}).items())
+                   for k, v in (extra or {}).items() if k != "substituted_runs")
+    if replaced:
+        info += ("<li><b>" + str(len(replaced)) + " run(s) replaced by another seed</b> "
+                 "(the engine could not finish them or their pile gave no angle; that row's "
+                 "seeds are then not shared with the others):<ul>"
+                 + "".join(f"<li>{html.escape(r)}</li>" for r in replaced) + "</ul></li>")
     body = f"""<!doctype html><html><head><meta charset="utf-8"><title>{html.escape(title)}</title>
 <style>{CSS}</style></head><body>
 <h1>{html.escape(title)}</h1>

@@ -128,3 +128,15 @@ def test_bad_input_exit_codes(files, capsys):
     assert main(["validate", str(d / "ok.csv"), "--model", str(d / "model.toml"),
                  "--out", str(d / "o"), "--with", "no_such_effect"]) == 2
     assert "no_such_effect" in capsys.readouterr().err
+
+
+def test_seeds_mean_a_count_as_in_dem_repose_or_a_list():
+    from labkit.cli.validate import _seeds
+    from labkit.errors import InputError
+
+    assert _seeds("3") == [0, 1, 2]          # labkit dem repose --seeds 3: seeds 0, 1, 2
+    assert _seeds("1,2,5") == [1, 2, 5]
+    assert _seeds("7,") == [7]               # one given seed
+    for bad in ("0", "a,b", "-1,2"):
+        with pytest.raises(InputError, match="--seeds"):
+            _seeds(bad)

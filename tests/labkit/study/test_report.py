@@ -97,6 +97,50 @@ def test_page_holds_the_tables_and_the_failures(study, tmp_path):
     assert page.count('src="data:image/png;base64,') == n_img
 
 
+def test_summary_opens_the_page_with_the_loop_and_unidentifiable_values(study, tmp_path):
+    doc = _run_doc()
+    by = {(t["step"], t["target"]): t for t in doc["tasks"]}
+    cal = by[("calibrate", "Sile")]["data"]
+    # a second grading whose friction the lab angle cannot pin: 0.65 +/- 0.4 on [0.3, 1.0]
+    # has the 95 % interval 0.65 -/+ 0.784, wider than the whole range
+    cal["gradings"][0]["bracket"] = [0.3, 1.0]
+    cal["gradings"].append({"grading": "well", "lab_deg": 32.0, "value": 0.65,
+                            "uncertainty": 0.4, "bracket": [0.3, 1.0], "curve": []})
+    base = {"label": "base", "effects": [], "rmse_deg": 0.8, "bias_deg": -0.8, "chi2": 2.6,
+            "dof": 0, "parameters": {"friction[Sile]": 0.87},
+            "parameter_se": {"friction[Sile]": 0.05},
+            "parameter_bounds": {"friction[Sile]": [0.3, 1.0]},
+            "verdict": "effect: rolling_resistance ...", "runs": 4}
+    after = {**base, "label": "+rolling_resistance", "effects": ["rolling_resistance"],
+             "rmse_deg": 0.3, "bias_deg": 0.1,
+             "parameters": {"friction[Sile]": 0.62, "effects.rolling_resistance.mu_r": 0.1},
+             "parameter_se": {"friction[Sile]": 0.02, "effects.rolling_resistance.mu_r": 2.0},
+             "parameter_bounds": {"friction[Sile]": [0.3, 1.0],
+                                  "effects.rolling_resistance.mu_r": [0.0, 1.0]},
+             "verdict": "no effect needed: fits within the noise", "runs": 9}
+    row = by[("validate", "study")]["data"]["rows"][0]
+    loop = {"history": [base, after], "added": ["rolling_resistance"],
+            "stopped": "the diagnosis names no effect to add (no effect needed)",
+            "rows_before": [row], "final": after,
+            "rows_after": [{**row, "predicted_deg": 30.9, "residual_deg": 0.1, "z": 0.2}]}
+    doc["tasks"].append({"step": "effect", "target": "study", "status": "done", "data": loop,
+                         "error": None, "seconds": 1.0, "key": None})
+    page = build_report(doc, study, tmp_path / "out").read_text()
+    # the conclusions come first, before the run status
+    assert page.index('id="summary"') < page.index('id="status"')
+    assert "Preset quick" in page  # the quick preset's angles are flagged as not quotable
+    # 0.87 +/- 1.96 x 0.05 = [0.772, 0.968]; the well grading's interval spans [0.3, 1]
+    assert "0.870 [0.772, 0.968]" in page
+    assert "not identifiable in [0.3, 1]" in page
+    # the row: lab 31.0, friction alone 30.2 (residual -0.8), after 30.9 (residual 0.1)
+    assert ("<td>30.2</td><td>-0.8</td><td>rolling_resistance</td><td>30.9</td>"
+            "<td>0.1</td><td>agrees within the uncertainty</td>") in page
+    # RMSE 0.8 -> 0.3 and the strength whose interval covers [0, 1] is not a number
+    assert "RMSE 0.30 deg" in page
+    assert "effects.rolling_resistance.mu_r = not identifiable in [0, 1]" in page
+    assert "Stopped: the diagnosis names no effect to add (no effect needed)." in page
+
+
 def test_study_without_results_still_writes_a_page(study, tmp_path):
     doc = {"tasks": [{"step": "sieve", "target": "Sile", "status": "failed", "data": None,
                       "error": "boom", "seconds": 0.1, "key": None}]}

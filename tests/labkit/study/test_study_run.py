@@ -131,7 +131,17 @@ def test_whole_chain_cli_resume_and_browser(make_study, tmp_path):
     # RMSE over the rows, by hand: sqrt(mean((measured - predicted)^2))
     res = [r["measured_deg"] - r["predicted_deg"] for r in rows.values()]
     assert val["rmse_deg"] == pytest.approx((sum(x * x for x in res) / len(res)) ** 0.5)
-    assert t[("diagnose", "study")]["data"]["verdict"]
+    diag = t[("diagnose", "study")]["data"]
+    assert diag["verdict"]
+    # the effect loop starts from the same base fit and stops for the reason it gives: an
+    # effect is added only when the diagnosis names one (then the step after it is there)
+    eff = t[("effect", "study")]["data"]
+    assert eff["history"][0]["label"] == "base"
+    assert eff["history"][0]["rmse_deg"] == pytest.approx(val["rmse_deg"])
+    assert len(eff["history"]) == 1 + len(eff["added"])
+    assert (diag["best"] is None) == (eff["added"] == [])
+    assert eff["stopped"]
+    assert 'id="summary"' in report.read_text()
     # resume: a second run through the CLI computes nothing
     again = main(["study", str(study_dir), "--out", str(out), "--json"])
     assert again == code

@@ -168,3 +168,31 @@ def test_covariate_association_anova_and_constant_columns():
                                                  "c": [5, 5, 5, 5]}))
     assert [o["covariate"] for o in out] == ["m"]
     assert out[0]["strength"] == pytest.approx(1.0)
+
+
+def test_a_per_level_candidate_that_only_fits_noise_is_not_named():
+    # residual: noise of sd 2 deg against a stated 0.5 (rng seed 4); a candidate with one
+    # strength per pair of rows fits 66 % of it with delta-BIC -63.8 (strong, and >= the
+    # 50 % of "partly explained"), yet each pair's partner predicts the held-out row worse
+    # than the calibrated offset alone: cross-validated explained -0.03 <= 0
+    lab = np.repeat(np.arange(4), 2)
+    m = np.zeros((N, 4))
+    m[np.arange(N), lab] = 1.0
+    pairs = Signature("pairs", "p.pairs", 0.0, 1.0, tuple(range(4)), m, np.zeros_like(m),
+                      (), -math.inf, math.inf)
+    r = np.random.default_rng(4).normal(0, 2.0, N)
+    d = diagnose(r, np.full(N, 0.5), ONE[:, None], [pairs])
+    top = d.ranking[0]
+    assert top.delta_bic < -6 and top.explained > 0.5
+    assert top.cv_explained == pytest.approx(-0.03, abs=0.005)
+    assert d.verdict == "unexplained" and d.best is None
+    assert "it fits only the rows it was fitted on" in d.message
+
+
+def test_cross_validated_fraction_of_an_exact_tilt():
+    from labkit.validation.diagnose import cross_validated_explained
+
+    # residual exactly along the tilt: a fit on any 7 rows predicts the 8th exactly, so
+    # the held-out error falls to 0 (fraction 1); against the offset alone it is not 0
+    xc = X - X.mean()
+    assert cross_validated_explained(xc, ONE[:, None], X[:, None]) == pytest.approx(1.0)

@@ -87,3 +87,15 @@ def test_integer_fields_are_cleaned(monkeypatch):
                                    "effects.rolling_resistance.mu_r": 0}], [1])
     assert seen[0].balls_per_clump == 4
     assert seen[0].get("effects.rolling_resistance.mu_r") == 0.0
+
+
+def test_identical_rows_are_simulated_once(monkeypatch):
+    # rows 1 and 3 are the same configuration (e.g. rows that differ only in a humidity
+    # column the model ignores): 2 distinct configurations x 2 seeds = 4 runs, not 6
+    monkeypatch.setattr(runner, "run_many", fake_run_many(set()))
+    p = DemPredictor(store="unused.sqlite", workers=1, progress=False)
+    a = p([{"friction": 0.5}, {"friction": 0.7}, {"friction": 0.5}], [1, 2])
+    assert (p.runs_new, p.runs_cached, p.rows_shared) == (4, 0, 1)
+    assert a.shape == (3, 2)
+    assert a[2].tolist() == a[0].tolist() == pytest.approx([25.001, 25.002])
+    assert a[1, 0] == pytest.approx(27.001)

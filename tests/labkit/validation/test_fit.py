@@ -184,3 +184,46 @@ def test_a_probe_lost_in_the_scatter_is_moved_further_from_off():
     assert sig.probe == pytest.approx(0.04)
     # the signature is still per unit of strength: 30 deg per unit, within its scatter
     assert float(np.mean(sig.matrix)) == pytest.approx(30.0, abs=3 * 0.71 / 0.04)
+
+
+def saturating_predict(configs, seeds):
+    # angle = 20 + 16 (1 - exp(-mu / 0.25)): steep near 0, flat beyond 0.6, no seed scatter
+    return np.array([[20 + 16 * (1 - math.exp(-c["friction"] / 0.25)) for _ in seeds]
+                     for c in configs])
+
+
+def test_line_search_carries_a_short_first_order_step_on_a_flattening_response(
+        monkeypatch):
+    # truth mu = 0.6: 20 + 16 (1 - e^-2.4) = 34.548 deg on every row; from 0.05 the slope
+    # is 16/0.25 e^-0.2 = 52 deg per unit, so the first Gauss-Newton step (about 0.2) falls
+    # far short; the line search goes on along it
+    y = 20 + 16 * (1 - math.exp(-0.6 / 0.25))
+    t = MeasurementTable.from_frame(pd.DataFrame({"sand": ["A"] * 4, "repose_deg": [y] * 4}))
+    m = ModelFile.from_dict({"seeds": [0], "calibrate": [
+        {"name": "friction", "start": 0.05, "step": 0.02, "lower": 0.0, "upper": 2.0}]})
+    cal = calibrate(saturating_predict, m, t, max_iter=3)
+    assert cal.theta[0] == pytest.approx(0.6, abs=0.006)       # measured 0.5952
+    assert cal.chi2_path[1] < 60                                # 57.9 after step 1
+    # the same three steps without the line search end short, at 0.5749 (chi2 224.6 after
+    # the first step)
+    import labkit.validation.fit as fit
+
+    monkeypatch.setattr(fit, "LINE_SEARCH_MAX", 1.0)
+    short = calibrate(saturating_predict, m, t, max_iter=3)
+    assert short.theta[0] == pytest.approx(0.5749, abs=1e-3)
+    assert short.chi2_path[1] > 200
+
+
+def test_a_fit_that_cannot_step_while_a_gain_is_expected_is_not_converged():
+    # every trial point is worse than the start by construction (the predictor adds 50 deg
+    # away from the start and its finite-difference point), though the slope at the start
+    # promises a large gain
+    def spiky(configs, seeds):
+        return np.array([[20 + 10 * c["friction"] + (0 if abs(c["friction"] - 0.3) < 1e-9
+                                                     or abs(c["friction"] - 0.35) < 1e-9
+                                                     else 50.0) for _ in seeds]
+                         for c in configs])
+    t = table(0.74)
+    cal = calibrate(spiky, ModelFile.from_dict(MODEL), t, max_iter=3)
+    assert not cal.converged
+    assert any("no trial step lowered it" in w for w in cal.warnings)
