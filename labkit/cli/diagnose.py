@@ -22,6 +22,11 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("diagnose", help="which physical effect the model misses",
                               description=__doc__.split("\n\n")[1])
     _v.add_run_options(p)
+    p.add_argument("--next-tests", type=int, default=3, metavar="N",
+                   help="when candidates are confusable (or the verdict is 'partly "
+                        "explained'), propose the N unmeasured conditions that would separate "
+                        "them best, with the expected evidence (2 x seeds model runs per "
+                        "candidate condition, at most 16 conditions); 0: none (default 3)")
     p.set_defaults(func=run)
 
 
@@ -34,11 +39,31 @@ def run(args) -> int:
     result = validate(predict, model, table, seeds=_v._seeds(args.seeds),
                       max_iter=args.max_iter)
     d = result.diagnosis
+    if args.next_tests < 0:
+        from labkit.errors import InputError
+
+        raise InputError("--next-tests must be >= 0", field="--next-tests")
+    proposals = []
+    if args.next_tests:
+        from labkit.validation.nexttest import propose_tests
+
+        proposals = propose_tests(predict, model, table, result.calibration, d,
+                                  seeds=_v._seeds(args.seeds), n_best=args.next_tests)
+        if proposals:
+            import pandas as pd
+
+            write_csv(out / "next_tests.csv", pd.DataFrame(
+                [{**t.conditions, "pair": " vs ".join(t.pair),
+                  **{f"angle_{k}_deg": v for k, v in t.angles_deg.items()},
+                  "difference_deg": t.difference_deg, "sd_deg": t.sd_deg, "gain": t.gain}
+                 for t in proposals]))
     write_csv(out / "diagnosis.csv", d.table())
-    write_json(out / "diagnosis.json", {**d.to_dict(), "calibration": result.summary()})
+    write_json(out / "diagnosis.json", {**d.to_dict(), "calibration": result.summary(),
+                                        "next_tests": [t.to_dict() for t in proposals]})
     stats = predict.stats() if hasattr(predict, "stats") else {}
     if args.json:
-        emit_json({**d.to_dict(), "calibration": result.summary(), **stats})
+        emit_json({**d.to_dict(), "calibration": result.summary(),
+                   "next_tests": [t.to_dict() for t in proposals], **stats})
     else:
         s = result.summary()
         print(f"calibrated: RMSE {s['rmse_deg']:.2f} deg, chi2 {s['chi2']:.1f} on {s['dof']} dof")
@@ -57,5 +82,10 @@ def run(args) -> int:
                 print(f"  {x}")
         for c in d.confusions:
             print("  " + c.advice())
+        if proposals:
+            print("next tests to run (conditions not yet measured that would tell them "
+                  "apart, best first):")
+            for t in proposals:
+                print("  " + t.line())
         print(f"written: {out / 'diagnosis.csv'}, {out / 'diagnosis.json'}")
     return 0

@@ -23,6 +23,7 @@ from labkit.validation.measurements import (
     read_measurements,
 )
 from labkit.validation.modelfile import Candidate, FreeParameter, ModelFile, read_model, write_model
+from labkit.validation.nexttest import TestProposal, propose_tests
 from labkit.validation.synth import read_design, synthesize
 from labkit.validation.workflow import EffectLoop, Validation, add_effects, effect_loop, validate
 
@@ -32,5 +33,6 @@ __all__ = [
     "Parameterization", "Predictor", "calibrate", "metrics", "load_history", "record_step",
     "DEFAULT_REPEATABILITY_DEG", "MeasurementTable", "read_measurements", "Candidate",
     "FreeParameter", "ModelFile", "read_model", "write_model", "read_design", "synthesize",
-    "EffectLoop", "Validation", "add_effects", "effect_loop", "validate",
+    "TestProposal", "propose_tests", "EffectLoop", "Validation", "add_effects", "effect_loop",
+    "validate",
 ]

@@ -140,3 +140,24 @@ def test_seeds_mean_a_count_as_in_dem_repose_or_a_list():
     for bad in ("0", "a,b", "-1,2"):
         with pytest.raises(InputError, match="--seeds"):
             _seeds(bad)
+
+
+def test_diagnose_proposes_the_next_tests_on_a_confounded_design(files, capsys):
+    # shape and size move together (1 ball with 0.3 mm, 4 balls with 1.2 mm): rolling
+    # resistance and cohesion cannot be told apart, so diagnose proposes where to measure
+    d = files
+    rows = [{"balls_per_clump": b, "d50_mm": s, "drop_height_mm": 100}
+            for b, s in [(1, 0.3), (4, 1.2)] * 4]
+    (d / "conf.csv").write_text(pd.DataFrame(rows).to_csv(index=False))
+    assert main(["synth", "measurements", "--truth", str(d / "truth.toml"), "--design",
+                 str(d / "conf.csv"), "--noise", "0.5", "--out", str(d / "m.csv")]) == 0
+    capsys.readouterr()
+    assert main(["diagnose", str(d / "m.csv"), "--model", str(d / "model.toml"),
+                 "--next-tests", "2", "--out", str(d / "dg")]) == 0
+    text = capsys.readouterr().out
+    assert "next tests to run" in text
+    nt = pd.read_csv(d / "dg" / "next_tests.csv")
+    assert set(zip(nt["balls_per_clump"], nt["d50_mm"], strict=True)) == {(1, 1.2), (4, 0.3)}
+    assert (nt["gain"] > 4).all()
+    assert main(["diagnose", str(d / "m.csv"), "--model", str(d / "model.toml"),
+                 "--next-tests", "-1", "--out", str(d / "dg")]) == 2
