@@ -41,8 +41,8 @@ The verdict is "no effect needed" when the calibrated model is consistent with t
 consistent with the noise or explains at least :data:`EXPLAINED_ENOUGH` of it; "partly
 explained" when it explains at least :data:`EXPLAINED_PART` and what it leaves is above the
 noise (the effect to add next; the message says what the rest follows); "unexplained"
-otherwise, naming the condition the residual still follows most when that association is
-significant (p < :data:`P_FOLLOWS`).
+otherwise, naming the condition the residual still follows most, said to follow it only when
+that association is significant (p < :data:`P_FOLLOWS`).
 
 References
 ----------
@@ -154,6 +154,7 @@ class CandidateResult:
     note: str = ""
     plausible: bool = True
     cv_explained: float = math.nan
+    significant: bool = True
 
 
     def as_row(self) -> dict:
@@ -422,7 +423,12 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
         strength = s.off + beta
         lo_i, hi_i = strength - tq * se, strength + tq * se
         plausible = bool(np.all((hi_i >= s.lower) & (lo_i <= s.upper)))
+        # an interval that holds the "off" value on every level cannot tell the effect
+        # from its absence
+        significant = bool(np.any((lo_i > s.off) | (hi_i < s.off)))
         note = ""
+        if plausible and not significant:
+            note = "its interval holds the value without the effect: not shown to act"
         if not plausible:
             note = (f"fitted strength outside its physical range [{s.lower:g}, {s.upper:g}]: "
                     "not this effect")
@@ -438,7 +444,7 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
             strength_lo=lo_i, strength_hi=hi_i, beta_se=se, plausible=plausible,
             explained=float(explained), delta_bic=float(dbic), chi2_after=chi2_c,
             p_after=p_after, identifiability=ident, noise_ratio=float(s.noise_ratio),
-            note=note, cv_explained=float(cv)))
+            note=note, cv_explained=float(cv), significant=significant))
     results.sort(key=lambda c: (not c.plausible or c.identifiability < IDENTIFIABLE_MIN,
                                 c.delta_bic))
     results = [CandidateResult(**{**c.__dict__, "rank": i + 1}) for i, c in enumerate(results)]
@@ -465,9 +471,11 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
     best = results[0] if results else None
     strong = best is not None and best.identifiability >= IDENTIFIABLE_MIN and \
         best.plausible and best.delta_bic <= DELTA_BIC_STRONG
-    # a candidate that fits the rows it saw but predicts none it did not see fits noise
+    # a candidate that fits the rows it saw but predicts none it did not see fits noise;
+    # one whose interval holds its "off" value is not shown to act at all
     overfit = strong and math.isfinite(best.cv_explained) and best.cv_explained <= 0
-    strong = strong and not overfit
+    unshown = strong and not best.significant
+    strong = strong and not overfit and not unshown
     follows = None
     if p0 >= P_CONSISTENT and not strong:
         verdict, name = "no effect needed", None
@@ -499,28 +507,26 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
                                                                           best.name))
             assoc = covariate_association(after * sig, covariates) \
                 if covariates is not None else []
-            follows = next((a for a in assoc if a["p_value"] < P_FOLLOWS), None)
+            follows = assoc[0] if assoc else None
             msg += (f"; something else remains (p = {best.p_after:.2g} after it)"
-                    + (f", following {follows['covariate']} ({follows['test']} "
-                       f"{follows['signed']:+.2f}, p = {follows['p_value']:.2g})"
-                       if follows else "")
+                    + (", " + _follows_text(follows, "following") if follows else "")
                     + ": add it and diagnose again")
     else:
         verdict, name = "unexplained", None
         after = r_perp if best is None or not strong else \
             r_perp - projected[best.name] @ (best.strength - _off(signatures, best.name))
         assoc = covariate_association(after * sig, covariates) if covariates is not None else []
-        # a column is named only when the association is significant (p < P_FOLLOWS)
-        follows = next((a for a in assoc if a["p_value"] < P_FOLLOWS), None)
+        follows = assoc[0] if assoc else None
         msg = (f"unexplained: the residual is above the noise (chi2 {chi2_0:.1f} on {dof0} "
                f"dof, p = {p0:.2g}) and no candidate explains it")
         if best is not None:
             msg += (f" (best: {best.name}, {100 * best.explained:.0f} % explained, "
                     f"delta-BIC {best.delta_bic:+.1f}; {_cv_text(best)}"
-                    + (": it fits only the rows it was fitted on" if overfit else "") + ")")
+                    + (": it fits only the rows it was fitted on" if overfit else "")
+                    + (": its interval holds the value without the effect" if unshown
+                       and not overfit else "") + ")")
         if follows:
-            msg += (f"; it still follows {follows['covariate']} ({follows['test']} "
-                    f"{follows['signed']:+.2f}, p = {follows['p_value']:.2g})")
+            msg += "; " + _follows_text(follows, "it still follows")
     return Diagnosis(verdict=verdict, best=name, ranking=tuple(results),
                      confusions=tuple(confusions), chi2=chi2_0, dof=dof0, p_value=p0,
                      follows=follows, message=msg, association=tuple(assoc_base))
@@ -531,6 +537,16 @@ def _off(signatures, name):
         if s.name == name:
             return s.off
     return 0.0
+
+
+def _follows_text(a: dict, verb: str) -> str:
+    """The strongest association of what is left, said as significant only when it is
+    (p < P_FOLLOWS)."""
+    stat = f"{a['test']} {a['signed']:+.2f}, p = {a['p_value']:.2g}"
+    if a["p_value"] < P_FOLLOWS:
+        return f"{verb} {a['covariate']} ({stat})"
+    return (f"it follows no recorded column significantly (strongest: {a['covariate']}, "
+            f"{stat})")
 
 
 def _cv_text(c: CandidateResult) -> str:

@@ -62,6 +62,7 @@ class HiddenResult:
     rmse_after: float | None = None
     strength_diagnosed: object = None
     strength_fitted: object = None
+    strength_se: object = None
     truth_value: object = None
     follows: str | None = None
     noise_floor_deg: float | None = None
@@ -149,10 +150,13 @@ def run_hidden(predict, model: ModelFile, design: pd.DataFrame, case: HiddenCase
         after = validate(predict, m2, table, seeds=seeds, max_iter=after_iter,
                          run_diagnosis=False)
         p = after.calibration.params
+        se = dict(zip(after.calibration.labels, after.calibration.se.tolist(), strict=True))
         if cr.levels == (None,):
             fitted = p[cr.param]
+            fitted_se = se.get(cr.param, math.nan)
         else:
             fitted = {str(lv): p.get(f"{cr.param}[{lv}]", math.nan) for lv in cr.levels}
+            fitted_se = {str(lv): se.get(f"{cr.param}[{lv}]", math.nan) for lv in cr.levels}
         rmse1 = metrics(table.y, after.calibration.predicted)["rmse_deg"]
         # what a perfect model would still show: the noise plus the scatter of the seed
         # means of the truth and of the model (independent when runs decorrelate)
@@ -168,6 +172,7 @@ def run_hidden(predict, model: ModelFile, design: pd.DataFrame, case: HiddenCase
                  + " > ".join(f"{x:.1f}" for x in ac.chi2_path),
                  "fitted " + ", ".join(f"{k}={v:.4g}" for k, v in p.items()), *ac.warnings)
         out.update(rmse_after=rmse1, strength_diagnosed=diag, strength_fitted=fitted,
+                   strength_se=fitted_se,
                    truth_value=case.truth_value, noise_floor_deg=floor, after_notes=notes)
     return HiddenResult(**out, failures=tuple(failures))
 

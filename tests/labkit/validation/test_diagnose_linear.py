@@ -196,3 +196,22 @@ def test_cross_validated_fraction_of_an_exact_tilt():
     # the held-out error falls to 0 (fraction 1); against the offset alone it is not 0
     xc = X - X.mean()
     assert cross_validated_explained(xc, ONE[:, None], X[:, None]) == pytest.approx(1.0)
+
+
+def test_an_effect_whose_interval_holds_its_off_value_is_not_named():
+    # tilt worth chi2 10 plus a bend worth chi2 12 (6 dof after the offset and the tilt):
+    # delta-BIC = -10 + ln 8 = -7.9 (strong) and what is left is consistent (p = 0.06), but
+    # the Birge ratio 12 / 6 = 2 widens the tilt's se by sqrt 2: beta / se = sqrt(10 / 2)
+    # = 2.24 < t(0.975, 6) = 2.45, so its 95 % interval holds 0, the value without it
+    xc = X - X.mean()
+    bend = xc**2 - (xc**2).mean()
+    bend -= (bend @ xc) / (xc @ xc) * xc
+    bend *= math.sqrt(12) * 0.5 / np.linalg.norm(bend)
+    tilt = xc * math.sqrt(10) * 0.5 / np.linalg.norm(xc)
+    d = diagnose(tilt + bend, np.full(N, 0.5), ONE[:, None], [sig("tilt", X)])
+    top = d.ranking[0]
+    assert top.delta_bic == pytest.approx(-10 + math.log(8), rel=1e-9)
+    assert top.p_after == pytest.approx(stats.chi2.sf(12, 6), rel=1e-9)
+    assert top.strength_lo[0] < 0 < top.strength_hi[0] and not top.significant
+    assert d.verdict == "unexplained" and d.best is None
+    assert "its interval holds the value without the effect" in d.message

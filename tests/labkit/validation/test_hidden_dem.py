@@ -115,6 +115,7 @@ def test_effect_outside_the_candidates_is_unexplained(dem_predict):
                      standard_design(), case, noise_deg=NOISE, noise_seed=11,
                      truth_predict=in_process)
     print(res.line())
+    print(res.message)
     assert res.passed, res.line()
     assert res.follows == "humidity"
     assert math.isfinite(res.rmse_before)
