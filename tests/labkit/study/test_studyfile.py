@@ -66,6 +66,8 @@ def test_model_defaults_are_the_thesis_choices():
     m = ModelSpec.from_dict({}, Path("."))
     assert m.calibrate == "friction" and m.per == "sand"
     assert m.balls_per_clump == 4  # thesis sec. 7.2: 4-ball clumps
+    assert m.max_effects == 1      # the loop adds one effect unless told more
+    assert ModelSpec.from_dict({"max_effects": 0}, Path(".")).max_effects == 0
 
 
 @pytest.mark.parametrize("patch, field", [
@@ -74,6 +76,8 @@ def test_model_defaults_are_the_thesis_choices():
     ({"model": {"bounds": [0.9, 0.2]}}, "bounds"),
     ({"model": {"balls_per_clump": 2.5}}, "balls_per_clump"),
     ({"model": {"colour": "red"}}, "colour"),
+    ({"model": {"max_effects": -1}}, "max_effects"),
+    ({"study": {"preset": "standard "}}, "preset"),
     ({"measurements": {"repeatability_deg": "half"}}, "repeatability_deg"),
 ])
 def test_bad_values_name_the_field(tmp_path, patch, field):
