@@ -57,6 +57,11 @@ def run(args) -> int:
                   **{f"angle_{k}_deg": v for k, v in t.angles_deg.items()},
                   "difference_deg": t.difference_deg, "sd_deg": t.sd_deg, "gain": t.gain}
                  for t in proposals]))
+    # the diagnosis is a step of the history too (its fitted strengths are where
+    # ``labkit validate --with EFFECT --out`` the same folder starts the effect)
+    from labkit.validation.history import history_step, record_step, table_hash
+
+    record_step(out, history_step(result, list(model.added)), table_hash(table.frame))
     write_csv(out / "diagnosis.csv", d.table())
     write_json(out / "diagnosis.json", {**d.to_dict(), "calibration": result.summary(),
                                         "next_tests": [t.to_dict() for t in proposals]})

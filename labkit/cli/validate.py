@@ -108,7 +108,7 @@ def _effects(values) -> list[str]:
 
 
 def run(args) -> int:
-    from labkit.validation.history import load_history, record_step, table_hash
+    from labkit.validation.history import history_step, load_history, record_step, table_hash
     from labkit.validation.modelfile import write_model
     from labkit.validation.report import write_report
     from labkit.validation.workflow import add_effects, validate
@@ -135,15 +135,7 @@ def run(args) -> int:
     result = validate(predict, model, table, run_diagnosis=not args.no_diagnose,
                       seeds=_seeds(args.seeds), max_iter=args.max_iter)
     summ = result.summary()
-    step = {"effects": effects, "rmse_deg": summ["rmse_deg"], "mae_deg": summ["mae_deg"],
-            "bias_deg": summ["bias_deg"], "chi2": summ["chi2"], "dof": summ["dof"],
-            "parameters": summ["parameters"], "verdict": summ.get("verdict"),
-            "best": summ.get("best"), "message": summ.get("message"),
-            "strengths": (result.diagnosis.strengths()
-                          if result.diagnosis is not None else {}),
-            "start_values": result.calibration.warm_start_values(),
-            "runs": result.calibration.n_runs}
-    steps = record_step(out, step, th)
+    steps = record_step(out, history_step(result, effects), th)
     extra = {"measurements": args.measurements, "model": args.model}
     if hasattr(predict, "stats"):
         extra.update(predict.stats())

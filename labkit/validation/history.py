@@ -16,7 +16,7 @@ from pathlib import Path
 
 from labkit.fileio import write_json
 
-__all__ = ["HISTORY_FILE", "load_history", "record_step", "table_hash"]
+__all__ = ["HISTORY_FILE", "load_history", "record_step", "table_hash", "history_step"]
 
 HISTORY_FILE = "history.json"
 
@@ -74,3 +74,20 @@ def record_step(out_dir, step: dict, measurements_hash: str) -> list[dict]:
     write_json(Path(out_dir) / HISTORY_FILE,
                {"measurements_hash": measurements_hash, "steps": kept})
     return kept
+
+
+def history_step(result, effects) -> dict:
+    """The history record of one validation (:class:`labkit.validation.Validation`): the
+    effects on, the metrics, the calibrated values, the verdict, every candidate's fitted
+    strength (where ``--with`` starts an added effect) and the values the next fit starts
+    from."""
+    summ = result.summary()
+    return {"effects": list(effects), "rmse_deg": summ["rmse_deg"],
+            "mae_deg": summ["mae_deg"], "bias_deg": summ["bias_deg"], "chi2": summ["chi2"],
+            "dof": summ["dof"], "parameters": summ["parameters"],
+            "verdict": summ.get("verdict"), "best": summ.get("best"),
+            "message": summ.get("message"),
+            "strengths": (result.diagnosis.strengths()
+                          if result.diagnosis is not None else {}),
+            "start_values": result.calibration.warm_start_values(),
+            "runs": result.calibration.n_runs}

@@ -330,6 +330,17 @@ class ModelFile:
 
         cal = tuple(replace(p, start=clip(p, values[p.name])) if p.name in values else p
                     for p in self.calibrate)
+        # an added effect's value in [effects] follows its calibrated start (a model file
+        # written after a fit shows the fitted strength there, not the probe)
+        flat_eff = flatten({"effects": self.effects})
+        moved = False
+        for p in cal:
+            if p.name in values and p.name in flat_eff and not isinstance(p.start, dict):
+                flat_eff[p.name] = p.start
+                moved = True
+        if moved:
+            return replace(self, calibrate=cal,
+                           effects=unflatten(flat_eff).get("effects", {}))
         return replace(self, calibrate=cal)
 
     def fixed_config(self) -> dict:

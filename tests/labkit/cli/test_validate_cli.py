@@ -161,3 +161,30 @@ def test_diagnose_proposes_the_next_tests_on_a_confounded_design(files, capsys):
     assert (nt["gain"] > 4).all()
     assert main(["diagnose", str(d / "m.csv"), "--model", str(d / "model.toml"),
                  "--next-tests", "-1", "--out", str(d / "dg")]) == 2
+
+
+def test_diagnose_then_validate_with_take_one_path(files, capsys):
+    # diagnose records the base step (with every candidate's fitted strength); validate
+    # --with in the same folder starts the effect there and appends its step; the written
+    # model shows the fitted strength under [effects], not the probe (0.05)
+    import tomllib
+
+    d = files
+    assert main(["synth", "measurements", "--truth", str(d / "truth.toml"), "--design",
+                 str(d / "design.csv"), "--noise", "0.5", "--out", str(d / "meas.csv")]) == 0
+    out = d / "one"
+    assert main(["diagnose", str(d / "meas.csv"), "--model", str(d / "model.toml"),
+                 "--out", str(out)]) == 0
+    hist = json.loads((out / "history.json").read_text())["steps"]
+    assert [s["label"] for s in hist] == ["base"]
+    diagnosed = hist[0]["strengths"]["rolling_resistance"]
+    assert 0.03 < diagnosed < 0.2          # truth 0.1; the linear estimate
+    capsys.readouterr()
+    assert main(["validate", str(d / "meas.csv"), "--model", str(d / "model.toml"),
+                 "--with", "rolling_resistance", "--out", str(out), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert [s["label"] for s in doc["steps"]] == ["base", "+rolling_resistance"]
+    fitted = doc["summary"]["parameters"]["effects.rolling_resistance.mu_r"]
+    assert fitted == pytest.approx(0.1, rel=0.3)
+    used = tomllib.loads((out / "model_used.toml").read_text())
+    assert used["effects"]["rolling_resistance"]["mu_r"] == pytest.approx(fitted)
