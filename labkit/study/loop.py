@@ -18,12 +18,6 @@ import math
 
 __all__ = ["step_record", "interval_text", "not_identifiable", "verdict_text"]
 
-#: Gauss-Newton steps of a re-calibration with one more parameter, as a multiple of the
-#: preset's base steps (``DEM_SETTINGS[preset]["max_iter"]``): the fit stops earlier when
-#: chi-square stops falling.
-REFIT_ITER_FACTOR = 2
-
-
 def step_record(label: str, effects, summary: dict, verdict: str | None,
                 best: str | None, bounds: dict | None = None, runs: int | None = None) -> dict:
     """One step of the loop's history: what was switched on and how well the model fits.
@@ -97,7 +91,9 @@ def _effect_run(ctx, target, upstream, workdir):
     # the base model once more, served by the store: the loop needs its calibration and
     # diagnosis as objects (the diagnose step's data are their JSON)
     first, predict, _ = _validation_robust(ctx, upstream, workdir, diagnose=True)
-    max_iter = REFIT_ITER_FACTOR * _settings(ctx)["max_iter"]
+    # the preset's Gauss-Newton steps for a re-fit (DEM_SETTINGS): it stops earlier when
+    # chi-square stops falling, and says so when it did not converge
+    max_iter = _settings(ctx)["refit_iter"]
     runs = [predict.stats().get("runs_new", 0)]
 
     def refit(effects, starts, warm):
@@ -142,6 +138,10 @@ def _figures(ctx, workdir, history, before, after) -> list[dict]:
     x = list(range(len(history)))
     ax.plot(x, [h["rmse_deg"] for h in history], "o-", label="RMSE")
     ax.plot(x, [abs(h["bias_deg"] or 0.0) for h in history], "s--", label="|bias|")
+    sd = getattr(ctx.study, "repeatability_deg", None)
+    if sd:
+        # what a model right to the measurement noise would show
+        ax.axhline(sd, color="k", lw=0.8, ls=":", label=f"lab repeatability {sd:g} deg")
     ax.set_xticks(x, [h["label"] for h in history], fontsize=8)
     ax.set_ylabel("model - lab (deg)")
     ax.set_ylim(bottom=0)

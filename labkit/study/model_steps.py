@@ -8,14 +8,18 @@ from labkit.study.lab_steps import _lab_rows, _need_file
 
 __all__ = ["DEM_SETTINGS", "CANDIDATES", "sample_config", "study_model"]
 
-#: DEM effort per preset used by the study: friction points of the Table 7.2/7.3 sweep and
-#: seeds per point. The grain counts are the simulate package's presets.
+#: DEM effort per preset used by the study: friction points of the Table 7.2/7.3 sweep,
+#: seeds per point, Gauss-Newton steps of the base fit and of the re-fit after an effect is
+#: added (the quick preset's keep the README's main command within 10 minutes when the
+#: diagnosis names an effect). The grain counts are the simulate package's presets.
 DEM_SETTINGS = {
-    "quick": {"frictions": (0.4, 0.65, 0.9), "seeds": 1, "max_iter": 2},
-    "paper": {"frictions": (0.4, 0.5, 0.6, 0.7, 0.8, 0.9), "seeds": 3, "max_iter": 6},
+    "quick": {"frictions": (0.4, 0.65, 0.9), "seeds": 1, "max_iter": 2, "refit_iter": 2},
+    "paper": {"frictions": (0.4, 0.5, 0.6, 0.7, 0.8, 0.9), "seeds": 3, "max_iter": 6,
+              "refit_iter": 10},
     # the standard preset's least seeds (PRESETS["standard"]["seeds_min"]): a uniform heap's
     # seed sd of 1.2-1.8 deg gives a seed-mean se of 0.5-0.75 deg at every point
-    "standard": {"frictions": (0.2, 0.4, 0.6, 0.8, 1.0), "seeds": 6, "max_iter": 3},
+    "standard": {"frictions": (0.2, 0.4, 0.6, 0.8, 1.0), "seeds": 6, "max_iter": 3,
+                 "refit_iter": 6},
 }
 
 
@@ -40,7 +44,8 @@ def _settings(ctx) -> dict:
     if ctx.study.model.calibrate != "friction":
         values = (lo, round((lo + hi) / 2, 6), hi)
     seeds = ctx.study.model.seeds or base["seeds"]
-    return {"values": values, "seeds": seeds, "max_iter": base["max_iter"]}
+    return {"values": values, "seeds": seeds, "max_iter": base["max_iter"],
+            "refit_iter": base["refit_iter"]}
 
 
 def sample_config(ctx, sand: str, grading: str, upstream: dict):
