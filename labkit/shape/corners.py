@@ -20,6 +20,9 @@ inscribed radius. It differs where that method is known to be weak:
 * the grown arc's ends, where the tangent sides leave the circle by less than the
   tolerance, are trimmed before the final fit, which removes the radius bias of a
   tolerance-based fit; arcs split by one noisy point are merged, slivers dropped;
+* a bump (the outline turns over an arc and back on its flanks) is not a corner, nor an
+  arc whose trimmed remainder is a wiggle far sharper than the arc grown round it
+  (:data:`NET_TURN`, :data:`TRIM_GUARD`);
 * corners running along an artificial cut (watershed split of touching grains) are
   excluded (more than :data:`CUT_FRACTION` of the arc on the cut; a real corner that only
   reaches the cut at its ends, such as a split disc's round side, is kept).
@@ -119,6 +122,22 @@ CORNER_SCALE_MIN = 0.15
 #: A corner must bulge from its chord by at least this many fit tolerances (a short arc
 #: on a rough side fits a circle of almost any radius within the tolerance).
 MIN_SAGITTA = 1.5
+#: A corner turns the outline: from just before its arc to just after it (chords over
+#: :data:`NET_TURN_REACH` of the arc's length), the outline must turn by at least this
+#: fraction of the arc's own turn (chords over 0.1 of its length inside its ends). A bump
+#: on a rim (roughness, a burr, a nick's edge) turns the outline and turns it back on its
+#: flanks. Measured (benchmarks/shape_real_photos.py, with the other round-2 changes):
+#: skimage's coins at 3x R 0.826 without, 0.867 with; textured grains, seed set 1, mean
+#: abs(R error) 0.045 without, 0.029 with; clean and rough rims unchanged (0.7: the same
+#: within 0.003). A bump on a round rim is not caught (the rim's own turn adds to both).
+NET_TURN = 0.5
+NET_TURN_REACH = 0.5
+#: The arc left after the trim must fit a circle at least 1 / TRIM_GUARD as large as the
+#: grown arc's; a much sharper remainder is a wiggle of a rough rim that the grown arc
+#: happened to end on, not a corner (rough rims, 1 px RMS at 70 px: mean abs(R error)
+#: 0.055 / 0.080 without, 0.043 / 0.066 with, on the two seed sets of
+#: benchmarks/shape_real_photos.py; 1.75-2.5 within 0.01 of that; clean outlines unchanged).
+TRIM_GUARD = 2.0
 
 
 @dataclass(frozen=True)
@@ -310,10 +329,16 @@ def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
             # each end (where a tangent leaves the circle by tol): refit without it
             k = int(round(TRIM * np.sqrt(2.0 * circ.r * tol) / ds))
             if hi - lo - 2 * k >= 6:
-                _, circ = _max_residual(_take(xy, lo + k, hi - k), 1)
+                _, trimmed = _max_residual(_take(xy, lo + k, hi - k), 1)
+                if trimmed.r * TRIM_GUARD < circ.r:
+                    # what is left of the arc is a wiggle, far sharper than the arc grown
+                    # round it: a bump of a rough rim between two corners, not a corner
+                    continue
+                circ = trimmed
         idx = np.arange(lo, hi + 1) % n
         if (circ.r > CORNER_MAX_RADIUS * r_in or not _inside(xy, c, circ)
-                or _sagitta(_take(xy, lo, hi)) < MIN_SAGITTA * tol):
+                or _sagitta(_take(xy, lo, hi)) < MIN_SAGITTA * tol
+                or _is_bump(xy, lo, hi)):
             continue
         taken[idx] = True
         excluded = False
@@ -327,6 +352,45 @@ def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
     corners.sort(key=lambda k: k.start)
     corners = _merge_adjacent(xy, corners, w, r_in)
     return _drop_fragments(corners, n, ds)
+
+
+def _turn(xy, lo, hi, a0, a1, b0, b1):
+    """Turn (radians) of the outline from the chord a0 -> a1 to the chord b0 -> b1 (indices
+    round an arc lo..hi), accumulated along the outline, so more than half a turn is read
+    as such."""
+    n = len(xy)
+    first, last = min(a0, lo), max(b1, hi)
+    pts = xy[np.arange(first, last + 1) % n]
+    seg = np.diff(pts, axis=0)
+    ang = np.unwrap(np.arctan2(seg[:, 1], seg[:, 0]))
+    a = pts[a1 - first] - pts[a0 - first]
+    b = pts[b1 - first] - pts[b0 - first]
+
+    def wrap(t):
+        return (t + np.pi) % (2 * np.pi) - np.pi
+
+    ia, ib = a0 - first, b1 - first - 1
+    return float(ang[ib] - ang[ia] + wrap(np.arctan2(b[1], b[0]) - ang[ib])
+                 - wrap(np.arctan2(a[1], a[0]) - ang[ia]))
+
+
+def _is_bump(xy, lo, hi):
+    """Whether the arc lo..hi is a bump on the rim rather than a corner: the outline
+    turns over the arc (chords just inside its ends) and turns back on its flanks, so
+    from just before the arc to just after it (chords over :data:`NET_TURN_REACH` of its
+    length) it turns by less than :data:`NET_TURN` of the arc's own turn."""
+    n = len(xy)
+    L = hi - lo
+    m = max(int(round(NET_TURN_REACH * L)), 2)
+    m = min(m, (n - L - 2) // 2)
+    k = max(int(round(0.1 * L)), 1)
+    if m < 2 or L < 2 * k + 2:
+        return False
+    own = _turn(xy, lo, hi, lo, lo + k, hi - k, hi)
+    if own <= 0:
+        return False
+    net = _turn(xy, lo, hi, lo - m, lo, hi, hi + m)
+    return net < NET_TURN * own
 
 
 def _sagitta(pts):

@@ -52,6 +52,13 @@ OUTLINE_SMOOTHING = 0.025
 #: ... and not below this many pixels, the smoothing of the outline whose sizes give S
 #: (removes the pixel-scale noise of the contour).
 OUTLINE_SMOOTHING_PX = 1.2
+#: The corner-fit tolerance follows the outline's departure from a circle
+#: (:func:`labkit.shape.corners.outline_departure`) read on the outline smoothed at
+#: :data:`OUTLINE_SMOOTHING` alone, without the pixel floor, so at the same fraction of the
+#: grain's size at every resolution (the corners are still fitted to the floored outline).
+#: skimage's coins, R mean at 1x / 3x: 0.834 / 0.876 without, 0.899 / 0.876 with; grains
+#: above 48 px equivalent radius are not affected.
+DEPARTURE_RELATIVE = True
 #: Gaussian blur of a binary mask before its 0.5 iso-line is taken (pixels).
 MASK_BLUR_PX = 1.5
 #: Noise floor of a binary mask's contour (pixels; see :func:`measure_contour`).
@@ -179,7 +186,13 @@ def measure_contour(xy_px: np.ndarray, px_per_mm: float, *, sample: str = "", im
     ins = largest_inscribed_circle(c1, seed_xy=None if seed_xy is None else [seed_xy])
     circ = minimum_enclosing_circle(c1)
     dep = outline_departure(c_r, ds, ins.r)
-    corners = corner_circles(c_r, ds, ins.r, cut=cut_rs, noise=noise_px, departure=dep)
+    dep_t = dep
+    if DEPARTURE_RELATIVE and OUTLINE_SMOOTHING * r_eq < sigma:
+        # the tolerance's departure is read at the same fraction of the grain's size at
+        # every resolution: below ~50 px the pixel floor of the smoothing would hide from
+        # it the rim's wiggle that a larger photo of the same grain shows (issue 17)
+        dep_t = outline_departure(smooth_closed(pts, OUTLINE_SMOOTHING * r_eq / ds), ds, ins.r)
+    corners = corner_circles(c_r, ds, ins.r, cut=cut_rs, noise=noise_px, departure=dep_t)
     R = roundness_from_corners(corners, ins.r)
     area = polygon_area(c1)
     perim = polygon_perimeter(c1)

@@ -52,8 +52,8 @@ def test_coin_photo_at_1x_and_3x(masks):
         res = measure_image(im, 2.5 * f)
         whole[f] = _found_whole(res, masks, f)
         R[f] = np.mean([g.roundness for g in res.grains if g.sphericity > 0.8])
-    # measured 24 of 24 whole at both sizes, R 0.82 and 0.84 (before issue 17: 16 whole at
-    # 1x; R 0.76 and 0.55 in the benchmark)
+    # measured 24 of 24 whole at both sizes, R 0.90 and 0.88 (round 1: 0.82 and 0.86; before
+    # issue 17: 16 whole at 1x; R 0.76 and 0.55 in the benchmark)
     assert whole[1] == 24 and whole[3] == 24
-    assert R[1] >= 0.8 and R[3] >= 0.8
-    assert abs(R[1] - R[3]) <= 0.05
+    assert R[1] >= 0.85 and R[3] >= 0.85
+    assert abs(R[1] - R[3]) <= 0.03
