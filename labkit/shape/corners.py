@@ -102,7 +102,10 @@ DEPARTURE_QUANTILE = 0.25
 #: times the outline's departure at the corner's scale. Chosen on the issue-17 benchmark
 #: (benchmarks/shape_real_photos.py): 2 reads skimage's coins R 0.76 / 0.79 (1x / 3x), 3
 #: 0.82 / 0.84, 4 0.88 / 0.89; rough rims (1 px RMS) 0.057, 0.054, 0.088 and textured
-#: grains 0.045, 0.045, 0.082 mean |R err|; clean ones 0.002 for all three.
+#: grains 0.045, 0.045, 0.082 mean |R err|; clean ones 0.002 for all three. Re-checked
+#: with round 2's bump and trim checks (seed sets 1 / 2): 2 reads coins 0.81 / 0.82, rough
+#: rims 0.060 / 0.080, texture 0.042 / 0.037; 3 reads 0.90 / 0.87, 0.043 / 0.066,
+#: 0.029 / 0.022; 4 reads 0.90 / 0.90, 0.069 / 0.074, 0.063 / 0.024.
 DEPARTURE_FACTOR = 3.0
 #: Windows are centred every this many points (the departure is a robust statistic).
 DEPARTURE_STRIDE = 4

@@ -27,7 +27,7 @@ def test_clean_coin_masks_read_round_at_1x_and_3x(masks):
         R1.append(measure_mask(m, 2.5)[0].roundness)
         big = cv2.resize(m.astype(np.float32), None, fx=3, fy=3, interpolation=cv2.INTER_LINEAR)
         R3.append(measure_mask(big, 7.5)[0].roundness)
-    # measured 0.925 and 0.930 (before issue 17: 0.936 and 0.187)
+    # measured 0.946 and 0.934 (round 1: 0.925 and 0.930; before issue 17: 0.936 and 0.187)
     assert np.mean(R1) >= 0.9
     assert np.mean(R3) >= 0.9
     assert abs(np.mean(R1) - np.mean(R3)) <= 0.03
