@@ -10,7 +10,7 @@ Layout of ``study.toml``::
     [study]
     name = "Five sands"
     seed = 1                      # seeds every random step (recorded in the report)
-    preset = "quick"              # default DEM preset: "quick" or "paper"
+    preset = "quick"              # default DEM preset: "quick", "standard" or "paper"
     reference = "reference"       # optional folder of published values (thesis tables)
 
     [measurements]
@@ -25,6 +25,8 @@ Layout of ``study.toml``::
     templates = 4                 # clump templates per sand
     effects = []                  # effects switched on (issue 5's registry names)
     candidates = ["rolling_resistance", "base_friction", "cohesion", "clump_balls"]
+    max_effects = 1               # effects the loop adds, one at a time, where the diagnosis
+                                  # names them (0: stop at the diagnosis)
 
     [[sand]]
     name = "Sile"
