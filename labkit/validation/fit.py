@@ -496,7 +496,7 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
         if small or gain < tol:
             converged = True
             break
-    if p and not converged:
+    if p and not converged and not any(w.startswith("stopped at chi2") for w in warnings):
         warnings.append(f"Gauss-Newton stopped after {max_iter} steps before converging")
     spread, mse = _model_se(runs, model_sd_deg)
     sig = np.sqrt(s_meas**2 + mse**2)

@@ -227,3 +227,5 @@ def test_a_fit_that_cannot_step_while_a_gain_is_expected_is_not_converged():
     cal = calibrate(spiky, ModelFile.from_dict(MODEL), t, max_iter=3)
     assert not cal.converged
     assert any("no trial step lowered it" in w for w in cal.warnings)
+    # and it does not also claim to have run out of steps
+    assert not any("steps before converging" in w for w in cal.warnings)

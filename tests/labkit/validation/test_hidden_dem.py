@@ -63,6 +63,10 @@ CASES = {c.name: c for c in standard_cases(SETUP, seeds=SEEDS, case_seeds=CASE_S
 #: the cause lies outside the code (most likely the packages' floating point, which a chaotic
 #: DEM turns into another realisation of the runs). The diagnosis passing on one realisation and
 #: not another is what issue 18 is about; until it is robust they run with ``-m slow``.
+#: With the 2026-12-17 evening code (line search, cross-validation, interval guard) both rank
+#: the truth first and still fail: rolling resistance re-fitted at 0.195 (truth 0.2) with RMSE
+#: after 0.82 (the model's own seed-scatter floor there is 1.01); cohesion explains 16 % of
+#: the residual, cross-validates at -12 % and is not named, re-fitted at 0.00205 (truth 0.005).
 FRAGILE = {"rolling_resistance", "cohesion"}
 
 
