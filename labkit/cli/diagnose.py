@@ -33,22 +33,23 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from labkit.validation.workflow import validate
 
-    table, model = _v.load_inputs(args)
-    out = out_dir(args)
-    predict = _v.make_predictor(args)
-    result = validate(predict, model, table, seeds=_v._seeds(args.seeds),
-                      max_iter=args.max_iter)
-    d = result.diagnosis
     if args.next_tests < 0:
         from labkit.errors import InputError
 
         raise InputError("--next-tests must be >= 0", field="--next-tests")
+    table, model = _v.load_inputs(args)
+    out = out_dir(args)
+    predict = _v.make_predictor(args)
+    seeds = _v._seeds(args.seeds)
+    result = validate(predict, model, table, seeds=seeds,
+                      max_iter=args.max_iter)
+    d = result.diagnosis
     proposals = []
     if args.next_tests:
         from labkit.validation.nexttest import propose_tests
 
         proposals = propose_tests(predict, model, table, result.calibration, d,
-                                  seeds=_v._seeds(args.seeds), n_best=args.next_tests)
+                                  seeds=seeds, n_best=args.next_tests)
         if proposals:
             import pandas as pd
 

@@ -129,8 +129,7 @@ def run(args) -> int:
     # a model file written by an earlier step (model_used.toml) already lists its added
     # effects: the step is named by all of them
     effects = list(model.added)
-    known = {p.name for p in model.calibrate}
-    model = model.with_start({k: v for k, v in warm.items() if k in known})
+    model = model.with_start(warm)
     predict = make_predictor(args)
     result = validate(predict, model, table, run_diagnosis=not args.no_diagnose,
                       seeds=_seeds(args.seeds), max_iter=args.max_iter)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from labkit.errors import ComputationError, InputError
 from labkit.study.lab_steps import _lab_rows, _need_file
+from labkit.study.loop import verdict_text
 
 __all__ = ["DEM_SETTINGS", "CANDIDATES", "sample_config", "study_model"]
 
@@ -17,9 +18,9 @@ DEM_SETTINGS = {
     "paper": {"frictions": (0.4, 0.5, 0.6, 0.7, 0.8, 0.9), "seeds": 3, "max_iter": 6,
               "refit_iter": 10},
     # the standard preset's least seeds (PRESETS["standard"]["seeds_min"]): a uniform heap's
-    # seed sd of 1.2-1.8 deg gives a seed-mean se of 0.5-0.75 deg at every point
-    "standard": {"frictions": (0.2, 0.4, 0.6, 0.8, 1.0), "seeds": 6, "max_iter": 3,
-                 "refit_iter": 6},
+    # seed sd of 1.2-1.8 deg gives a seed-mean se of 0.5-0.75 deg at every point; its sweep
+    # is the calibration bracket's ends and midpoint, as the quick preset's
+    "standard": {"seeds": 6, "max_iter": 3, "refit_iter": 6},
 }
 
 
@@ -267,9 +268,7 @@ def _validation(ctx, upstream, workdir, diagnose: bool, exclude=(), *, effects=(
     table = read_measurements(mpath, repeatability_deg=ctx.study.repeatability_deg)
     model = ModelFile.from_dict(study_model(ctx, upstream, sands), source="study model")
     if effects:
-        model = add_effects(model, effects, starts)
-        known = {p.name for p in model.calibrate}
-        model = model.with_start({k: v for k, v in (warm or {}).items() if k in known})
+        model = add_effects(model, effects, starts).with_start(warm or {})
     write_model(model, workdir / "model.toml")
     predict = dem_predictor(store=ctx.store, scheduler=ctx.scheduler, progress=True)
     res = validate(predict, model, table, run_diagnosis=diagnose,
@@ -361,10 +360,7 @@ def _diagnose_run(ctx, target, upstream, workdir):
     notes = [c["advice"] for c in d["confusable"]]
     if d.get("follows"):
         notes.append(f"the residual follows: {d['follows']}")
-    # the message opens with the verdict ("unexplained: ...") except for "effect"
-    text = d["message"] if d["message"].startswith(d["verdict"]) else \
-        f"{d['verdict']}: {d['message']}"
-    return {"verdict": text, "best": d["best"],
+    return {"verdict": verdict_text(res.diagnosis), "best": d["best"],
             "candidates": cands, "notes": notes, "chi2": d["chi2"], "dof": d["dof"],
             "strengths": res.diagnosis.strengths(),
             "start_values": res.calibration.warm_start_values(), **predict.stats()}

@@ -545,19 +545,26 @@ def _diagnose_section(d, out) -> str:
             + (f"<ul>{notes}</ul>" if notes else "") + _file_figures(d, out))
 
 
+def _values_text(step: dict) -> str:
+    """A loop step's calibrated values, each with its 95 % interval or "not identifiable"
+    (escaped for the page)."""
+    from labkit.study.loop import interval_text
+
+    bounds = step.get("parameter_bounds") or {}
+    se = step.get("parameter_se") or {}
+    return "; ".join(
+        f"{_e(k)} = {_e(interval_text(v, se.get(k), *(bounds.get(k) or (None, None))))}"
+        for k, v in (step.get("parameters") or {}).items())
+
+
 def _loop_section(d, out) -> str:
     """The effect loop's history: each step's effects, error and verdict."""
     if not d:
         return ""
-    from labkit.study.loop import interval_text
 
     rows = []
     for h in d.get("history", []):
-        bounds = h.get("parameter_bounds") or {}
-        se = h.get("parameter_se") or {}
-        params = "; ".join(
-            f"{_e(k)} = {_e(interval_text(v, se.get(k), *(bounds.get(k) or (None, None))))}"
-            for k, v in (h.get("parameters") or {}).items())
+        params = _values_text(h)
         rows.append([_e(h.get("label")), _num(h.get("rmse_deg")), _num(h.get("bias_deg")),
                      _num(h.get("chi2"), 1) + " / " + _num(h.get("dof"), 0),
                      _num(h.get("runs"), 0), params, _e(h.get("verdict") or ""),
@@ -629,11 +636,7 @@ def _summary_section(ok, preset: str) -> str:
     if diag:
         lines.append(f"Diagnosis: {_e(diag.get('verdict', ''))}.")
     if loop and added:
-        bounds = final.get("parameter_bounds") or {}
-        se = final.get("parameter_se") or {}
-        vals = "; ".join(
-            f"{_e(k)} = {_e(interval_text(v, se.get(k), *(bounds.get(k) or (None, None))))}"
-            for k, v in (final.get("parameters") or {}).items())
+        vals = _values_text(final)
         lines.append(f"Added {_e(', '.join(added))} and re-calibrated: RMSE "
                      f"{_num(final.get('rmse_deg'))} deg, bias {_num(final.get('bias_deg'))} "
                      f"deg. Calibrated values (95 % interval): {vals}.")

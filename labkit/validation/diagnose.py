@@ -156,7 +156,6 @@ class CandidateResult:
     cv_explained: float = math.nan
     significant: bool = True
 
-
     def as_row(self) -> dict:
         one = len(self.levels) == 1
         fmt = (lambda a: float(a[0])) if one else (
@@ -477,6 +476,11 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
     unshown = strong and not best.significant
     strong = strong and not overfit and not unshown
     follows = None
+
+    def left_after(c):
+        # the residual (noise units, projected) that candidate c leaves at its strength
+        return r_perp - projected[c.name] @ (c.strength - _off(signatures, c.name))
+
     if p0 >= P_CONSISTENT and not strong:
         verdict, name = "no effect needed", None
         msg = (f"no effect needed: the calibrated model fits within the noise "
@@ -503,9 +507,7 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
         if remains:
             # what the named effect leaves is still above the noise: say what it follows,
             # so the next effect is found one step at a time
-            after = r_perp - projected[best.name] @ (best.strength - _off(signatures,
-                                                                          best.name))
-            assoc = covariate_association(after * sig, covariates) \
+            assoc = covariate_association(left_after(best) * sig, covariates) \
                 if covariates is not None else []
             follows = assoc[0] if assoc else None
             msg += (f"; something else remains (p = {best.p_after:.2g} after it)"
@@ -513,8 +515,7 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
                     + ": add it and diagnose again")
     else:
         verdict, name = "unexplained", None
-        after = r_perp if best is None or not strong else \
-            r_perp - projected[best.name] @ (best.strength - _off(signatures, best.name))
+        after = r_perp if best is None or not strong else left_after(best)
         assoc = covariate_association(after * sig, covariates) if covariates is not None else []
         follows = assoc[0] if assoc else None
         msg = (f"unexplained: the residual is above the noise (chi2 {chi2_0:.1f} on {dof0} "

@@ -409,6 +409,7 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
     jac = np.zeros((n, p))
     jse = np.zeros((n, p))
     converged = p == 0
+    stopped_early = False      # no step lowered chi-square though a gain was expected
     it = 0
     lam = 1e-3
     while p and it < max_iter:
@@ -461,6 +462,7 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
             d_gn = np.linalg.lstsq(jtj, g, rcond=1e-12)[0]
             expect = float(g @ d_gn)
             converged = expect < 1.0
+            stopped_early = not converged
             if not converged:
                 warnings.append(
                     f"stopped at chi2 {chi2:.1f}: no trial step lowered it although the "
@@ -496,7 +498,7 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
         if small or gain < tol:
             converged = True
             break
-    if p and not converged and not any(w.startswith("stopped at chi2") for w in warnings):
+    if p and not converged and not stopped_early:
         warnings.append(f"Gauss-Newton stopped after {max_iter} steps before converging")
     spread, mse = _model_se(runs, model_sd_deg)
     sig = np.sqrt(s_meas**2 + mse**2)

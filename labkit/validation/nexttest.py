@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from labkit.errors import InputError
 from labkit.validation.diagnose import Diagnosis
 from labkit.validation.fit import Calibration, Predictor
 from labkit.validation.measurements import MeasurementTable
@@ -153,7 +154,7 @@ def propose_tests(predict: Predictor, model: ModelFile, table: MeasurementTable,
             base = dict(fixed)
             try:
                 base.update(model.row_config(combo))
-            except Exception:  # noqa: BLE001 - a combination the lookups do not know
+            except InputError:  # a combination the lookups do not know
                 continue
             ok = True
             for p in model.calibrate:

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from labkit.validation.hidden import HiddenCase, run_hidden
+from labkit.validation.hidden import HiddenCase, _rel_ok, run_hidden
 from labkit.validation.modelfile import ModelFile
 
 __all__ = ["World", "draw_case", "run_randomized", "summarize", "drum_world",
@@ -100,8 +100,6 @@ def draw_case(world: World, rng: np.random.Generator, index: int
             # every level appears before any repeats, then at random
             row[f] = levels[i % len(levels)] if i < len(levels) else \
                 levels[int(rng.integers(len(levels)))]
-        if world.derived is not None:
-            row.update(world.derived(row))
         for c, draw in world.unused.items():
             row[c] = draw(rng)
         row["test_id"] = f"R{index}-{i + 1}"
@@ -170,7 +168,7 @@ def run_randomized(predict, world: World, n_cases: int, *, seed: int = 0,
         fitted = getattr(res, "strength_fitted", None)
         strength_ok = covered = None
         if truth is not None and fitted is not None:
-            strength_ok = _rel_ok(fitted, case.truth_value)
+            strength_ok = bool(_rel_ok(fitted, case.truth_value))
             covered = _covers(fitted, res.strength_se, case.truth_value)
         row = {**info, "size_deg": size, "size_sd": size / noise_deg,
                "beyond_shift_sd": beyond / noise_deg,
@@ -205,12 +203,6 @@ def _covers(fitted, se, truth) -> bool:
     if se is None or not math.isfinite(se) or not math.isfinite(fitted):
         return False
     return abs(fitted - truth) <= 1.96 * se
-
-
-def _rel_ok(fitted, truth) -> bool:
-    from labkit.validation.hidden import _rel_ok as ok
-
-    return bool(ok(fitted, truth))
 
 
 def summarize(results: pd.DataFrame, *, noise_deg: float = 0.5) -> dict:

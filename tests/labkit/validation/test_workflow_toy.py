@@ -196,9 +196,7 @@ def test_an_effect_along_a_parameter_stuck_on_its_bound_is_still_seen():
 
 def _refit(model, table):
     def refit(effects, starts, warm):
-        m = add_effects(model, effects, starts)
-        return validate(toy_predict, m.with_start({k: v for k, v in warm.items()
-                                                   if k in {p.name for p in m.calibrate}}),
+        return validate(toy_predict, add_effects(model, effects, starts).with_start(warm),
                         table)
     return refit
 
