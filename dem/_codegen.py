@@ -30,7 +30,8 @@ from dem.contact_laws import {law} as normal_law
 def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
               x, y, vx, vy, w, th, r, rchk, inv_m, inv_I, mb, mat, clump, m_el, I_el,
               xref, yref, fx, fy, mz,
-              cx, cy, cvx, cvy, cw, cth, c_inv_m, c_inv_I, c_start, c_count, c_members,
+              cx, cy, cvx, cvy, cw, cth, ccs, csn, c_inv_m, c_inv_I, c_start, c_count,
+              c_members,
               dx0, dy0,
               wax, way, wbx, wby, wvx, wvy, wmat, wprev, wnext, wact, wdisp, wf,
               P, pi, pj, ph, qi, qw, qh, force_rebuild, status{eff_args}):
@@ -231,8 +232,8 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
         dmaxc = 0.0
         if nc > 0:
             dmaxc = integrate_clumps(fx, fy, mz, x, y, vx, vy, w, th, xref, yref, cx, cy,
-                                     cvx, cvy, cw, cth, c_inv_m, c_inv_I, c_start, c_count,
-                                     c_members, dx0, dy0, gx, gy, alpha, dt)
+                                     cvx, cvy, cw, cth, ccs, csn, c_inv_m, c_inv_I, c_start,
+                                     c_count, c_members, dx0, dy0, gx, gy, alpha, dt)
         wmax = 0.0
         if nw > 0:
             wmax = move_walls(wax, way, wbx, wby, wvx, wvy, wact, wdisp, dt)

@@ -22,6 +22,8 @@ def integrate_free(fx, fy, mz, x, y, vx, vy, w, th, inv_m, inv_I, clump, xref, y
     C = fx.shape[0]
     dmax = 0.0
     for i in range(lo, hi):
+        if C == 1 and clump[i] >= 0:
+            continue
         fxi = fx[0, i]
         fyi = fy[0, i]
         mzi = mz[0, i]
@@ -54,50 +56,106 @@ def integrate_free(fx, fy, mz, x, y, vx, vy, w, th, inv_m, inv_I, clump, xref, y
     return dmax
 
 
+#: Below this rotation per step (rad) the clump's rotation increment is taken from Taylor
+#: series (errors dth^6/720 and dth^7/5040: under 1e-18 at 3e-3) instead of cos and sin,
+#: which were a third of the cost of advancing 500 four-ball clumps.
+TAYLOR_MAX_DTH = 3.0e-3
+
+
+@njit(cache=True)
+def rotate(c0, s0, dth):
+    """cos and sin of ``theta + dth`` from those of ``theta`` (renormalised to unit length).
+
+    >>> c, s = rotate(1.0, 0.0, 1e-3)
+    >>> abs(c - math.cos(1e-3)) < 1e-16 and abs(s - math.sin(1e-3)) < 1e-16
+    True
+    """
+    if abs(dth) < TAYLOR_MAX_DTH:
+        d2 = dth * dth
+        cd = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0))
+        sd = dth * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0)))
+    else:
+        cd = math.cos(dth)
+        sd = math.sin(dth)
+    c = c0 * cd - s0 * sd
+    s = s0 * cd + c0 * sd
+    # one Newton step towards c^2 + s^2 = 1 keeps rounding from growing over millions of steps
+    f = 1.5 - 0.5 * (c * c + s * s)
+    return c * f, s * f
+
+
 @njit(cache=True)
 def integrate_clumps(fx, fy, mz, x, y, vx, vy, w, th, xref, yref, cx, cy, cvx, cvy, cw, cth,
-                     c_inv_m, c_inv_I, c_start, c_count, c_members, dx0, dy0, gx, gy, alpha,
-                     dt):
-    """Advance rigid clumps from their members' summed forces (in ``fx[0]`` etc.)."""
+                     ccs, csn, c_inv_m, c_inv_I, c_start, c_count, c_members, dx0, dy0, gx, gy,
+                     alpha, dt):
+    """Advance rigid clumps from their members' summed forces (in ``fx[0]`` etc.).
+
+    ``ccs``/``csn`` hold cos and sin of each clump's angle ``cth``, advanced by
+    :func:`rotate`; the members are placed from them.
+    """
     dmaxc = 0.0
+    nan = False
+    fx0 = fx[0]
+    fy0 = fy[0]
+    mz0 = mz[0]
     for k in range(cx.shape[0]):
+        s = c_start[k]
+        e = s + c_count[k]
+        cxk = cx[k]
+        cyk = cy[k]
         fxc = 0.0
         fyc = 0.0
         mzc = 0.0
-        for q in range(c_start[k], c_start[k] + c_count[k]):
+        for q in range(s, e):
             i = c_members[q]
-            fxc += fx[0, i]
-            fyc += fy[0, i]
-            mzc += mz[0, i] + (x[i] - cx[k]) * fy[0, i] - (y[i] - cy[k]) * fx[0, i]
+            fxi = fx0[i]
+            fyi = fy0[i]
+            fxc += fxi
+            fyc += fyi
+            mzc += mz0[i] + (x[i] - cxk) * fyi - (y[i] - cyk) * fxi
+        im = c_inv_m[k]
         if alpha > 0.0:
-            fgx = fxc + gx / c_inv_m[k]
-            fgy = fyc + gy / c_inv_m[k]
+            fgx = fxc + gx / im
+            fgy = fyc + gy / im
             fxc -= alpha * abs(fgx) * sign(cvx[k])
             fyc -= alpha * abs(fgy) * sign(cvy[k])
             mzc -= alpha * abs(mzc) * sign(cw[k])
-        cvx[k] += (fxc * c_inv_m[k] + gx) * dt
-        cvy[k] += (fyc * c_inv_m[k] + gy) * dt
-        cw[k] += mzc * c_inv_I[k] * dt
-        cx[k] += cvx[k] * dt
-        cy[k] += cvy[k] * dt
-        cth[k] += cw[k] * dt
-        cs_ = math.cos(cth[k])
-        sn_ = math.sin(cth[k])
-        for q in range(c_start[k], c_start[k] + c_count[k]):
+        vxk = cvx[k] + (fxc * im + gx) * dt
+        vyk = cvy[k] + (fyc * im + gy) * dt
+        wk = cw[k] + mzc * c_inv_I[k] * dt
+        cxk = cxk + vxk * dt
+        cyk = cyk + vyk * dt
+        thk = cth[k] + wk * dt
+        cs_, sn_ = rotate(ccs[k], csn[k], wk * dt)
+        cvx[k] = vxk
+        cvy[k] = vyk
+        cw[k] = wk
+        cx[k] = cxk
+        cy[k] = cyk
+        cth[k] = thk
+        ccs[k] = cs_
+        csn[k] = sn_
+        for q in range(s, e):
             i = c_members[q]
             ox = cs_ * dx0[i] - sn_ * dy0[i]
             oy = sn_ * dx0[i] + cs_ * dy0[i]
-            x[i] = cx[k] + ox
-            y[i] = cy[k] + oy
-            vx[i] = cvx[k] - cw[k] * oy
-            vy[i] = cvy[k] + cw[k] * ox
-            w[i] = cw[k]
-            th[i] = cth[k]
-            ddx = x[i] - xref[i]
-            ddy = y[i] - yref[i]
+            xi = cxk + ox
+            yi = cyk + oy
+            x[i] = xi
+            y[i] = yi
+            vx[i] = vxk - wk * oy
+            vy[i] = vyk + wk * ox
+            w[i] = wk
+            th[i] = thk
+            ddx = xi - xref[i]
+            ddy = yi - yref[i]
             dd = ddx * ddx + ddy * ddy
-            if dd > dmaxc or dd != dd:
-                dmaxc = dd if dd == dd else np.inf
+            if dd > dmaxc:
+                dmaxc = dd
+            elif dd != dd:
+                nan = True
+    if nan:
+        return np.inf
     return dmaxc
 
 

@@ -15,7 +15,16 @@ from numba import njit
 def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
     """Ball-ball Verlet list with history merged from the previous list.
 
-    Returns ``(pi, pj, ph)``: int64 arrays of the pairs and their (npairs, nh) history.
+    Returns ``(pi, pj, ph)``: int64 arrays of the pairs and their (npairs, nh) history,
+    sorted by ``i * n + j``. The cells are sized for a median ball, and each pair is found
+    from its larger ball (the higher index among equals), which scans the cells its own
+    reach ``2 r + skin`` needs: with one cell size for the largest ball, a well-graded
+    sample's cells held dozens of fines each. The balls are copied in cell order so a row of
+    cells is read contiguously, with a branch-free test per candidate; a counting sort by
+    the first index puts the pairs in key order. The list is the one a scan of every
+    candidate within ``r_i + r_j + skin`` gives (funnel pours, benchmarks/funnel_profile.py:
+    2,000 four-ball clumps 750-1,010 us a build before, 340-440 us after; 1,000 well-graded
+    clumps 2.3-2.9 ms before, 0.9-1.0 ms after).
     """
     n = x.shape[0]
     nh = old_h.shape[1]
@@ -25,12 +34,9 @@ def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
     ymin = y.min()
     xmax = x.max()
     ymax = y.max()
-    rmax = r.max()
-    cs = 2.0 * rmax + skin
-    # cap the number of cells when a few balls are far from the rest (32 per ball: a pile
-    # spread over a wide plate, with grains in the catch troughs, keeps cells of about a
-    # grain; at 4 per ball the cells of a 2,000-clump pour grew 2-3 grains wide and the
-    # rebuilds slowed the pour 4x)
+    # cells for a typical ball; each pair is found from its larger ball, which searches
+    # as many cells as its own reach 2 r + skin needs
+    cs = 2.0 * np.median(r) + skin
     area = (xmax - xmin + cs) * (ymax - ymin + cs)
     if area / (cs * cs) > 32.0 * n + 64.0:
         cs = np.sqrt(area / (32.0 * n + 64.0))
@@ -53,66 +59,84 @@ def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
         count[c + 1] += count[c]
     start = count[:-1].copy()
     order = np.empty(n, np.int64)
+    xs = np.empty(n)
+    ys = np.empty(n)
+    rs = np.empty(n)
+    cl = np.empty(n, np.int64)
     fill = start.copy()
     for i in range(n):
         c = cell[i]
-        order[fill[c]] = i
+        q = fill[c]
+        order[q] = i
+        xs[q] = x[i]
+        ys[q] = y[i]
+        rs[q] = r[i]
+        cl[q] = clump[i]
         fill[c] += 1
     cap = 8 * n + 64
-    pi = np.empty(cap, np.int64)
-    pj = np.empty(cap, np.int64)
+    pa = np.empty(cap, np.int64)
+    pb = np.empty(cap, np.int64)
     m = 0
     for i in range(n):
-        c = cell[i]
-        cx = c % ncx
-        cy = c // ncx
+        ri = r[i]
+        reach = 2.0 * ri + skin
+        # cells whose balls can lie within reach of ball i's centre
+        x0 = max(int((x[i] - reach - xmin) / cs), 0)
+        x1 = min(int((x[i] + reach - xmin) / cs), ncx - 1)
+        y0 = max(int((y[i] - reach - ymin) / cs), 0)
+        y1 = min(int((y[i] + reach - ymin) / cs), ncy - 1)
+        bound = 0
+        for yy in range(y0, y1 + 1):
+            bound += count[yy * ncx + x1 + 1] - start[yy * ncx + x0]
+        if m + bound > cap:
+            cap = 2 * (m + bound)
+            na = np.empty(cap, np.int64)
+            nb = np.empty(cap, np.int64)
+            na[:m] = pa[:m]
+            nb[:m] = pb[:m]
+            pa = na
+            pb = nb
         xi = x[i]
         yi = y[i]
-        ri = r[i] + skin
+        rsk = ri + skin
         ci = clump[i]
-        m0 = m
-        for ddy in range(-1, 2):
-            yy = cy + ddy
-            if yy < 0 or yy >= ncy:
-                continue
-            for ddx in range(-1, 2):
-                xx = cx + ddx
-                if xx < 0 or xx >= ncx:
-                    continue
-                cc = yy * ncx + xx
-                for q in range(start[cc], count[cc + 1]):
-                    j = order[q]
-                    if j <= i:
-                        continue
-                    if ci >= 0 and clump[j] == ci:
-                        continue
-                    dx = x[j] - xi
-                    dy = y[j] - yi
-                    rr = ri + r[j]
-                    if dx * dx + dy * dy < rr * rr:
-                        if m == cap:
-                            cap *= 2
-                            npi = np.empty(cap, np.int64)
-                            npj = np.empty(cap, np.int64)
-                            npi[:m] = pi[:m]
-                            npj[:m] = pj[:m]
-                            pi = npi
-                            pj = npj
-                        pi[m] = i
-                        pj[m] = j
-                        m += 1
-        # insertion sort of this ball's partners keeps the list ordered by key
-        for a in range(m0 + 1, m):
+        for yy in range(y0, y1 + 1):
+            for q in range(start[yy * ncx + x0], count[yy * ncx + x1 + 1]):
+                j = order[q]
+                rj = rs[q]
+                dx = xs[q] - xi
+                dy = ys[q] - yi
+                rr = rsk + rj
+                mine = (rj < ri) | ((rj == ri) & (j > i))
+                hit = mine & (dx * dx + dy * dy < rr * rr) & ((ci < 0) | (cl[q] != ci))
+                pa[m] = min(i, j)
+                pb[m] = max(i, j)
+                m += np.int64(hit)
+    # counting sort by the first index, then each ball's partners in increasing order
+    first = np.zeros(n + 1, np.int64)
+    for k in range(m):
+        first[pa[k] + 1] += 1
+    for i in range(n):
+        first[i + 1] += first[i]
+    pi = np.empty(m, np.int64)
+    pj = np.empty(m, np.int64)
+    put = first[:-1].copy()
+    for k in range(m):
+        a = pa[k]
+        q = put[a]
+        pi[q] = a
+        pj[q] = pb[k]
+        put[a] = q + 1
+    for i in range(n):
+        m0 = first[i]
+        for a in range(m0 + 1, first[i + 1]):
             v = pj[a]
             b = a - 1
             while b >= m0 and pj[b] > v:
                 pj[b + 1] = pj[b]
                 b -= 1
             pj[b + 1] = v
-    pi = pi[:m].copy()
-    pj = pj[:m].copy()
     ph = np.zeros((m, nh))
-    # merge history of pairs present in both lists
     a = 0
     nold = old_i.shape[0]
     for k in range(m):

@@ -125,8 +125,9 @@ class Simulation:
                                            "dx0", "dy0")}
         self._b["mat"] = zi.copy()
         self._b["clump"] = zi.copy()
-        self._c = {k: z.copy() for k in ("cx", "cy", "cvx", "cvy", "cw", "cth", "c_inv_m",
-                                           "c_inv_I", "c_mass", "c_I")}
+        # ccs, csn: cos and sin of cth, advanced with the angle (dem.integration.rotate)
+        self._c = {k: z.copy() for k in ("cx", "cy", "cvx", "cvy", "cw", "cth", "ccs", "csn",
+                                           "c_inv_m", "c_inv_I", "c_mass", "c_I")}
         self._c["c_start"] = zi.copy()
         self._c["c_count"] = zi.copy()
         self._c["c_members"] = zi.copy()
@@ -345,7 +346,8 @@ class Simulation:
                 off[:, 1], rchk=np.full(nm, rr.max()))
             c = self._c
             vals = {"cx": x[k], "cy": y[k], "cvx": vx[k], "cvy": vy[k], "cw": om[k],
-                    "cth": ang[k], "c_inv_m": 1.0 / mass, "c_inv_I": 1.0 / inert,
+                    "cth": ang[k], "ccs": cs, "csn": sn, "c_inv_m": 1.0 / mass,
+                    "c_inv_I": 1.0 / inert,
                     "c_mass": mass, "c_I": inert, "c_start": c["c_members"].shape[0],
                     "c_count": nm}
             for key, v in vals.items():
@@ -696,7 +698,8 @@ class Simulation:
             b["inv_I"],
             b["mb"], b["mat"], b["clump"], b["m_el"], b["I_el"], b["xref"], b["yref"],
             self._fx, self._fy, self._mz,
-            c["cx"], c["cy"], c["cvx"], c["cvy"], c["cw"], c["cth"], c["c_inv_m"],
+            c["cx"], c["cy"], c["cvx"], c["cvy"], c["cw"], c["cth"], c["ccs"], c["csn"],
+            c["c_inv_m"],
             c["c_inv_I"], c["c_start"], c["c_count"], c["c_members"], b["dx0"], b["dy0"],
             w["wax"], w["way"], w["wbx"], w["wby"], w["wvx"], w["wvy"], w["wmat"], w["wprev"],
             w["wnext"], w["wact"], w["wdisp"], self._wf,
@@ -965,7 +968,12 @@ class Simulation:
                 sim._effects.append(eff)
             for prefix, d in (("b_", sim._b), ("c_", sim._c), ("w_", sim._w)):
                 for k in list(d):
-                    d[k] = z[prefix + k].copy()
+                    if prefix + k in z:
+                        d[k] = z[prefix + k].copy()
+            if "c_ccs" not in z:
+                # a checkpoint from before the clumps carried cos and sin of their angle
+                sim._c["ccs"] = np.cos(sim._c["cth"])
+                sim._c["csn"] = np.sin(sim._c["cth"])
             sim._lists = [z[f"list{k}"].copy() for k in range(6)]
         sim._nh = cfg["nh"]
         sim.step = cfg["step"]

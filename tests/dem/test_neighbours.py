@@ -1,0 +1,56 @@
+"""The Verlet list against a brute-force scan, and its history carry-over."""
+
+import numpy as np
+import pytest
+
+from dem.neighbours import build_pairs
+
+
+def brute_pairs(x, y, r, clump, skin):
+    """Every i < j (not of one clump) whose gap is below ``skin``: the list's definition."""
+    out = []
+    n = len(x)
+    for i in range(n):
+        for j in range(i + 1, n):
+            if clump[i] >= 0 and clump[i] == clump[j]:
+                continue
+            if (x[j] - x[i]) ** 2 + (y[j] - y[i]) ** 2 < (r[i] + r[j] + skin) ** 2:
+                out.append((i, j))
+    return out
+
+
+@pytest.mark.parametrize("ratio", [1.0, 3.5, 13.0])
+def test_polydisperse_list_equals_brute_force(ratio):
+    # radii spread as in the funnel samples: uniform 3.5x, well graded 13x (fines and
+    # coarse grains in one list: each pair is found from its larger ball, see build_pairs)
+    rng = np.random.default_rng(3)
+    n = 600
+    r = 1e-4 * np.exp(rng.uniform(0.0, np.log(ratio), n))
+    x = rng.uniform(0.0, 0.01, n)
+    y = rng.uniform(0.0, 0.006, n)
+    # pairs of consecutive balls form clumps (their own pairs are never listed); ties of
+    # equal radius included
+    clump = np.where(np.arange(n) < 200, np.arange(n) // 2, -1).astype(np.int64)
+    r[300:320] = r[300]
+    skin = 0.5e-4
+    empty = np.zeros((0, 2))
+    pi, pj, ph = build_pairs(x, y, r, clump, skin, np.empty(0, np.int64),
+                             np.empty(0, np.int64), empty)
+    assert list(zip(pi.tolist(), pj.tolist(), strict=True)) == brute_pairs(x, y, r, clump, skin)
+    assert ph.shape == (len(pi), 2) and not ph.any()
+
+
+def test_history_follows_its_pair():
+    # three balls in a row; the middle pair's history survives a rebuild in which the
+    # far pair (0, 2) joins the list
+    x = np.array([0.0, 1.9e-3, 3.8e-3])
+    y = np.zeros(3)
+    r = np.full(3, 1e-3)
+    clump = np.full(3, -1, np.int64)
+    pi, pj, ph = build_pairs(x, y, r, clump, 0.0, np.empty(0, np.int64),
+                             np.empty(0, np.int64), np.zeros((0, 2)))
+    assert list(zip(pi.tolist(), pj.tolist(), strict=True)) == [(0, 1), (1, 2)]
+    ph[1] = [7.0, 8.0]
+    pi2, pj2, ph2 = build_pairs(x, y, r, clump, 2.0e-3, pi, pj, ph)
+    assert list(zip(pi2.tolist(), pj2.tolist(), strict=True)) == [(0, 1), (0, 2), (1, 2)]
+    assert ph2[2].tolist() == [7.0, 8.0] and not ph2[:2].any()
