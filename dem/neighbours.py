@@ -24,7 +24,8 @@ def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
     the first index puts the pairs in key order. The list is the one a scan of every
     candidate within ``r_i + r_j + skin`` gives (funnel pours, benchmarks/funnel_profile.py:
     2,000 four-ball clumps 750-1,010 us a build before, 340-440 us after; 1,000 well-graded
-    clumps 2.3-2.9 ms before, 0.9-1.0 ms after).
+    clumps 2.3-2.9 ms before, 0.9-1.0 ms after; the paper pour's 8,000 disks under a funnel
+    200 mm up, 158,000 cells: 6.4 ms before, 2.0 ms after).
     """
     n = x.shape[0]
     nh = old_h.shape[1]
@@ -44,7 +45,10 @@ def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
     ncy = int((ymax - ymin) / cs) + 1
     ncell = ncx * ncy
     cell = np.empty(n, np.int64)
-    count = np.zeros(ncell + 1, np.int64)
+    # head[c + 1] counts cell c's balls, becomes (prefix sums) the end of its slice of the
+    # cell order, and (filled from the last ball) its start: one array, no copies; a pour's
+    # grid has 100,000s of cells, mostly empty
+    head = np.zeros(ncell + 2, np.int64)
     for i in range(n):
         ix = int((x[i] - xmin) / cs)
         iy = int((y[i] - ymin) / cs)
@@ -54,25 +58,25 @@ def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
             iy = ncy - 1
         c = iy * ncx + ix
         cell[i] = c
-        count[c + 1] += 1
+        head[c + 1] += 1
     for c in range(ncell):
-        count[c + 1] += count[c]
-    start = count[:-1].copy()
+        head[c + 1] += head[c]
+    head[ncell + 1] = n
     order = np.empty(n, np.int64)
+    for i in range(n - 1, -1, -1):
+        c = cell[i]
+        head[c + 1] -= 1
+        order[head[c + 1]] = i
     xs = np.empty(n)
     ys = np.empty(n)
     rs = np.empty(n)
     cl = np.empty(n, np.int64)
-    fill = start.copy()
-    for i in range(n):
-        c = cell[i]
-        q = fill[c]
-        order[q] = i
+    for q in range(n):
+        i = order[q]
         xs[q] = x[i]
         ys[q] = y[i]
         rs[q] = r[i]
         cl[q] = clump[i]
-        fill[c] += 1
     cap = 8 * n + 64
     pa = np.empty(cap, np.int64)
     pb = np.empty(cap, np.int64)
@@ -87,7 +91,7 @@ def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
         y1 = min(int((y[i] + reach - ymin) / cs), ncy - 1)
         bound = 0
         for yy in range(y0, y1 + 1):
-            bound += count[yy * ncx + x1 + 1] - start[yy * ncx + x0]
+            bound += head[yy * ncx + x1 + 2] - head[yy * ncx + x0 + 1]
         if m + bound > cap:
             cap = 2 * (m + bound)
             na = np.empty(cap, np.int64)
@@ -101,7 +105,7 @@ def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
         rsk = ri + skin
         ci = clump[i]
         for yy in range(y0, y1 + 1):
-            for q in range(start[yy * ncx + x0], count[yy * ncx + x1 + 1]):
+            for q in range(head[yy * ncx + x0 + 1], head[yy * ncx + x1 + 2]):
                 j = order[q]
                 rj = rs[q]
                 dx = xs[q] - xi
