@@ -7,9 +7,9 @@ wall time per configuration is measured around that call (all seeds included); a
 the run store, so delete ``--out`` to time again.
 
 ``--estimators`` also re-measures every stored pile with three flank bands (25-75 %, the
-thesis's mid-height line and the quick/paper presets'; 15-85 %, the standard preset's;
-10-90 %) and prints the seed-to-seed sd and mean of each, the measurement behind the
-standard preset's band.
+thesis's mid-height line and the quick/paper presets'; 15-85 %, the standard preset's until
+2026-12-17 evening; 10-90 %, its band since) and prints the seed-to-seed sd and mean of
+each, the measurement behind the standard preset's band (with ``--sweep``, per point).
 
 ``--sweep SAND...`` runs the friction response instead: every named sand at
 ``--frictions`` (default 0.2, 0.4, 0.6, 0.8, 1.0) and ``--grading``, each point to the same
@@ -138,7 +138,12 @@ def sweep(args, store) -> list[dict]:
                          "wall_s": time.perf_counter() - t0,
                          "computed": sum(not r.cached for r in runs)})
             print(f"{sand} {args.grading} mu {mu:g}: {s['mean_deg']:.2f} +/- "
-                  f"{s['se_deg']:.2f} deg ({s['seeds']} seeds)", flush=True)
+                  f"{s['se_deg']:.2f} deg ({s['seeds']} seeds, "
+                  f"{rows[-1]['wall_s']:.0f} s)", flush=True)
+            if args.estimators:
+                rows[-1]["bands"] = band_table(runs)
+                print("    " + "; ".join(f"{k}: mean {v['mean_deg']:.2f}, sd {v['sd_deg']:.2f}"
+                                         for k, v in rows[-1]["bands"].items()), flush=True)
         points += rows
         mu = np.array([r["friction"] for r in rows])
         m = np.array([r["mean_deg"] for r in rows])

@@ -55,7 +55,7 @@ def add_model_options(p, *, sand_many: bool = False) -> None:
     p.add_argument("--preset", choices=["quick", "standard", "paper"], default=None,
                    help="quick: 200 grains, soft contacts, 20 mm drop, ~seconds a run "
                         "(default); standard: 500 uniform / 1,000 well-graded grains, flanks "
-                        "fitted over 15-85 %% of the height, seeds until the mean's standard "
+                        "fitted over 10-90 %% of the height, seeds until the mean's standard "
                         "error is <= 0.5 deg; paper: thesis counts (2000/1251), 200 mm drop")
     p.add_argument("--particles", type=int, default=None,
                    help="number of grains (overrides the preset)")

@@ -43,7 +43,7 @@ Hertz E = 1e7 Pa, nu = 0.3, restitution 0.5, dt = 3.5e-6 s
 (the LAMMPS reference pour's contact), settle at KE < 1e-5 of the PE released (max 12 s).
 ``standard``: the quick preset's contact and procedure with heaps large enough to calibrate on
 (500 grains uniform, 1,000 well graded; a sample expected to pile lower than 12 D50 is refused
-as a carpet), flanks fitted over 15-85 % of the height, and seeds run until the seed-mean
+as a carpet), flanks fitted over 10-90 % of the height, and seeds run until the seed-mean
 angle's standard error is <= 0.5 deg (6-16 seeds; :func:`run_to_precision`).
 
 Examples

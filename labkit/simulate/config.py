@@ -31,11 +31,14 @@ Presets
     calibrate on: 500 grains uniform, 1,000 well graded. A sample expected to pile lower
     than 12 mass-median diameters (:func:`heap_height_d50`) is refused as a carpet, and so
     is a configuration whose measured piles average lower than that
-    (:func:`labkit.simulate.precision.heap_verdict`). The flanks are fitted over 15-85 % of
-    the height, and seeds are added until the seed-mean angle's standard error is <= 0.5
-    deg (6 to 16 seeds, :func:`labkit.simulate.precision.run_to_precision`). Measured on the
-    2-core machine (``benchmarks/funnel_standard.py``, ``benchmarks/README.md``): uniform
-    seed sd 1.2-1.8 deg, about 20 s a run; well graded sd 2.2 deg, about 87 s a run.
+    (:func:`labkit.simulate.precision.heap_verdict`). The flanks are fitted over 10-90 % of
+    the height (:func:`labkit.simulate.runner.flank_band` says why), and seeds are added
+    until the seed-mean angle's standard error is <= 0.5 deg (6 to 16 seeds,
+    :func:`labkit.simulate.precision.run_to_precision`). Measured on the 2-core machine
+    (``benchmarks/funnel_standard.py``, ``benchmarks/README.md``, 2026-12-17 evening, two
+    runs at a time): uniform, the five sands at friction 0.2 / 0.6 / 1.0, seed sd 0.7-1.8
+    deg, 6-14 seeds, 25-105 s a configuration (58 s on average); well graded about 36 s a
+    run.
     Scalings against the lab, each measured there: the grain count (the angle still grows
     with the heap: Sile uniform at friction 0.5 settled to 1e-3 stood at 23.8 deg with 150
     grains, 35.5 with 500, 40.9 with 1,000), the drop height (20 mm, or 1.5 pile heights;
@@ -155,7 +158,7 @@ PRESETS = {
     "standard": {
         **_QUICK,
         "count_uniform": 500, "count_well": 1000, "settle_ke_fraction": 1.0e-5,
-        "flank_band": (0.15, 0.85), "min_heap_d50": 12.0,
+        "flank_band": (0.10, 0.90), "min_heap_d50": 12.0,
         "seeds_min": 6, "seeds_max": 16, "target_se_deg": 0.5,
     },
 }
@@ -172,7 +175,7 @@ def preset_value(preset: str, key: str, default=None):
     Examples
     --------
     >>> preset_value("standard", "flank_band"), preset_value("quick", "flank_band")
-    ((0.15, 0.85), None)
+    ((0.1, 0.9), None)
     """
     return PRESETS[preset].get(key, default)
 

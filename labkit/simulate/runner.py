@@ -227,10 +227,15 @@ def flank_band(cfg: ReposeConfig) -> tuple[float, float]:
     over: the preset's ``flank_band``, else
     :data:`labkit.simulate.config.DEFAULT_FLANK_BAND`.
 
-    The ``standard`` preset fits 15-85 %: on 16 seeds of a 500-grain uniform pile the
-    seed-to-seed sd of the mean angle was 3.07 deg over 25-75 % and 1.42 deg over 15-85 %,
-    with means 35.30 and 35.51 deg (``benchmarks/funnel_standard.py --estimators``): a band
-    half the flank long is moved by single grains at its ends.
+    The ``standard`` preset fits 10-90 %. A band half the flank long (25-75 %, the
+    thesis's "near mid-height") is moved by single grains at its ends: on 16 seeds of a
+    500-grain uniform pile the seed-to-seed sd of the mean angle was 3.07 deg over 25-75 %
+    and 1.42 deg over 15-85 % (``benchmarks/funnel_standard.py --estimators``). Over six
+    sets of piles at rest (Sile and Meric uniform, Meric well graded, 8-16 piles each,
+    before and after the engine change of 2026-12-17 evening) 10-90 % scattered less than
+    15-85 % in five (sd 4-24 % lower) and 3 % more in the sixth, reading 0.14-0.48 deg
+    lower: the crown and the toe's last grains stay out, and a longer flank averages more
+    of its grains. Seeds needed go with the variance: 0.57-1.07 times, 0.80 on average.
     """
     return tuple(preset_value(cfg.preset, "flank_band", DEFAULT_FLANK_BAND))
 

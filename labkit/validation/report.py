@@ -6,7 +6,9 @@ Files written (all atomically):
 ``predictions.csv``      measured vs predicted per test, seed spread, residual, z, disagree
 ``metrics.csv``          RMSE, MAE, bias (predicted - measured), chi2 of this step
 ``parameters.csv``       calibrated values with standard errors
-``diagnosis.csv``        ranked candidates (when diagnosed)
+``validation_diagnosis.csv``, ``.json``  ranked candidates of this step (when diagnosed;
+                         ``labkit diagnose`` writes ``diagnosis.csv``/``.json``, which a
+                         validation in the same folder leaves alone)
 ``steps.csv``            the step history (also ``history.json``)
 ``parity.png``, ``residuals.png``, ``rmse_by_step.png``, ``diagnosis.png``
 """
@@ -168,8 +170,8 @@ def write_report(out_dir, result: Validation, steps: list[dict], *, title: str,
     if result.diagnosis is not None:
         d = result.diagnosis
         dt = d.table()
-        files["diagnosis"] = write_csv(out / "diagnosis.csv", dt)
-        files["diagnosis_json"] = write_json(out / "diagnosis.json", d.to_dict())
+        files["diagnosis"] = write_csv(out / "validation_diagnosis.csv", dt)
+        files["diagnosis_json"] = write_json(out / "validation_diagnosis.json", d.to_dict())
         if len(dt):
             files["diagnosis_png"] = save_figure(diagnosis_figure(dt), out / "diagnosis.png")
         conf = "".join(f"<li>{html.escape(c.advice())}</li>" for c in d.confusions)

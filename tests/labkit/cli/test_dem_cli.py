@@ -83,7 +83,7 @@ def test_dem_repose_standard_preset_reports_seed_angles_and_standard_error(tmp_p
     assert doc["mean_deg"] == pytest.approx(sum(angles) / 2)
     # two seeds: se = |a0 - a1| / 2 (sd = |a0 - a1| / sqrt(2), over sqrt(2))
     assert doc["se_deg"] == pytest.approx(abs(angles[0] - angles[1]) / 2)
-    assert doc["flank_band"] == [0.15, 0.85] and doc["target_se_deg"] == 0.5
+    assert doc["flank_band"] == [0.10, 0.90] and doc["target_se_deg"] == 0.5
     assert doc["target_reached"] == (doc["se_deg"] <= 0.5)
     assert doc["wall_s"] > 0
 

@@ -112,6 +112,12 @@ def test_synth_validate_with_effect_and_history(files, capsys):
     text = capsys.readouterr().out
     assert "cohesion" in text
     assert (d / "diag" / "diagnosis.csv").is_file()
+    # a validation in the same folder writes its own diagnosis beside diagnose's
+    before = (d / "diag" / "diagnosis.json").read_bytes()
+    assert main(["validate", str(d / "meas.csv"), "--model", str(out / "model_used.toml"),
+                 "--out", str(d / "diag")]) == 0
+    assert (d / "diag" / "diagnosis.json").read_bytes() == before
+    assert (d / "diag" / "validation_diagnosis.json").stat().st_size > 0
 
 
 def test_bad_input_exit_codes(files, capsys):

@@ -92,7 +92,7 @@ def test_standard_preset_refuses_a_carpet_and_names_the_count_it_needs():
 
 
 def test_flank_band_follows_the_preset():
-    assert flank_band(ReposeConfig(preset="standard")) == (0.15, 0.85)
+    assert flank_band(ReposeConfig(preset="standard")) == (0.10, 0.90)
     assert flank_band(ReposeConfig(preset="quick")) == (0.25, 0.75)
     assert flank_band(ReposeConfig(preset="paper")) == (0.25, 0.75)
 

@@ -84,7 +84,7 @@ def test_synth_validate_diagnose_on_the_dem(workdir, capsys):
     r = doc["diagnosis"]["ranking"][0]
     assert r["effect"] == "rolling_resistance" and r["identifiability"] >= 0
     for name in ("report.html", "parity.png", "residuals.png", "rmse_by_step.png",
-                 "predictions.csv", "diagnosis.csv", "history.json"):
+                 "predictions.csv", "validation_diagnosis.csv", "history.json"):
         assert (d / "out" / name).stat().st_size > 0
     pred = pd.read_csv(d / "out" / "predictions.csv")
     # residual = measured - predicted, as written
