@@ -587,6 +587,31 @@ _QUICK_CAVEAT = (
     "error about 0.5 deg on uniform heaps; the README gives its time).")
 
 
+def _unreached_text(curve, lab_deg) -> str:
+    """Why friction alone was not calibrated (the lab angle is not between the model's
+    angles at the two ends of the allowed range), from the sweep's points.
+
+    Where the lab angle lies between two inner points, the model is not monotone in the
+    parameter at this precision, which "cannot reach it" would hide.
+
+    >>> _unreached_text([{"value": 0.3, "mean_deg": 34.9}, {"value": 0.65, "mean_deg": 26.3},
+    ...                  {"value": 1.0, "mean_deg": 33.0}], 31.0)
+    'not monotone: 34.9 deg at 0.3, 26.3 at 0.65, 33.0 at 1; the lab angle is not between the ends'
+    >>> _unreached_text([{"value": 0.3, "mean_deg": 20.0}, {"value": 1.0, "mean_deg": 25.0}], 31.0)
+    'cannot reach it: model 20.0-25.0 deg'
+    """
+    pts = sorted((p["value"], p["mean_deg"]) for p in curve
+                 if p.get("mean_deg") == p.get("mean_deg"))
+    if not pts:
+        return "cannot reach it: no pour"
+    angles = [a for _, a in pts]
+    if lab_deg is not None and min(angles) <= float(lab_deg) <= max(angles):
+        points = ", ".join(f"{a:.1f}{' deg' if k == 0 else ''} at {v:g}"
+                           for k, (v, a) in enumerate(pts))
+        return f"not monotone: {points}; the lab angle is not between the ends"
+    return f"cannot reach it: model {min(angles):.1f}-{max(angles):.1f} deg"
+
+
 def _summary_section(ok, preset: str) -> str:
     """What the study concluded, per sand and grading, before the detail sections."""
     from labkit.study.loop import interval_text
@@ -610,9 +635,7 @@ def _summary_section(ok, preset: str) -> str:
             if g.get("value") is not None and g["value"] == g["value"]:
                 alone = interval_text(g["value"], g.get("uncertainty"), lo, hi)
             elif g.get("status") == "not_bracketed":
-                pts = [p["mean_deg"] for p in g.get("curve", [])]
-                alone = ("cannot reach it: model " + (f"{min(pts):.1f}-{max(pts):.1f} deg"
-                                                      if pts else "no pour"))
+                alone = _unreached_text(g.get("curve", []), g.get("lab_deg"))
             else:
                 alone = g.get("status") or "not calibrated"
             b, a = before.get(key, {}), after.get(key, {})
