@@ -966,14 +966,14 @@ class Simulation:
             for e in cfg["effects"]:
                 eff = get_effect(e["name"])(**e["params"])
                 sim._effects.append(eff)
+            # a checkpoint from before the clumps carried cos and sin of their angle
+            derived = {} if "c_ccs" in z else {"c_ccs": np.cos, "c_csn": np.sin}
             for prefix, d in (("b_", sim._b), ("c_", sim._c), ("w_", sim._w)):
                 for k in list(d):
-                    if prefix + k in z:
+                    if prefix + k in derived:
+                        d[k] = derived[prefix + k](z["c_cth"])
+                    else:
                         d[k] = z[prefix + k].copy()
-            if "c_ccs" not in z:
-                # a checkpoint from before the clumps carried cos and sin of their angle
-                sim._c["ccs"] = np.cos(sim._c["cth"])
-                sim._c["csn"] = np.sin(sim._c["cth"])
             sim._lists = [z[f"list{k}"].copy() for k in range(6)]
         sim._nh = cfg["nh"]
         sim.step = cfg["step"]
