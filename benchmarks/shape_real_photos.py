@@ -122,22 +122,28 @@ def clean_masks():
     return {k: np.array(v) for k, v in out.items()}
 
 
-def grey_piles(n, first_seed=500):
-    """Grey sand (RGB 150, 150, 150) on the pile renderer's cluttered wall: how many of
-    ``n`` photos are measured, and the largest flank error (deg)."""
+#: Sands without a sand hue for the pile photos (RGB): the issue's grey, and a white and
+#: a black sand as further checks of the colour-free segmentation.
+COLOURLESS_SANDS = {"Grey": (150, 150, 150), "White": (215, 215, 210),
+                    "Black": (70, 68, 66)}
+
+
+def grey_piles(n, first_seed=500, sand="Grey"):
+    """A colourless sand (:data:`COLOURLESS_SANDS`) on the pile renderer's cluttered wall:
+    how many of ``n`` photos are measured, and each one's largest flank error (deg)."""
     import labkit.repose.synth as rsynth
     from labkit.errors import InputError
     from labkit.repose.pipeline import measure_photo
 
-    rsynth.SAND_RGB.setdefault("Grey", (150, 150, 150))
+    rsynth.SAND_RGB.setdefault(sand, COLOURLESS_SANDS[sand])
     errs, fails = [], []
     for s in range(first_seed, first_seed + n):
         g = np.random.default_rng(s)
         left = 20 + 25 * g.random()
         right = float(np.clip(left + g.uniform(-2, 2), 20, 45))
-        img, _ = rsynth.pile_photo(left, right, sand="Grey", seed=s)
+        img, _ = rsynth.pile_photo(left, right, sand=sand, seed=s)
         try:
-            r = measure_photo(img, source=f"grey_{s}").result
+            r = measure_photo(img, source=f"{sand.lower()}_{s}").result
         except InputError as exc:
             fails.append(f"seed {s}: {str(exc)[-90:]}")
             continue
@@ -151,7 +157,10 @@ def main():
     ap.add_argument("--seed", type=int, default=1700)
     ap.add_argument("--skip-synthetic", action="store_true")
     ap.add_argument("--piles", type=int, default=0,
-                    help="also measure this many grey-sand pile photos (seeds 500...)")
+                    help="also measure this many pile photos of each --pile-sands sand")
+    ap.add_argument("--pile-seed", type=int, default=500, help="first pile photo's seed")
+    ap.add_argument("--pile-sands", default="Grey",
+                    help="comma list of " + ", ".join(COLOURLESS_SANDS))
     args = ap.parse_args()
     from skimage import data
 
@@ -182,15 +191,19 @@ def main():
                   f"{np.abs(eR).max():.4f} | S mean|err| {np.abs(eS).mean():.4f} worst "
                   f"{np.abs(eS).max():.4f} | {t_meas / max(n_meas, 1) * 1000:.0f} ms/grain"
                   f" | photos with a warning {warn}/{args.photos}")
-    if args.piles:
-        errs, fails = grey_piles(args.piles)
-        print(f"grey sand piles on a cluttered wall: {len(errs)} of {args.piles} measured, "
-              f"largest flank error {max(errs, default=float('nan')):.2f} deg")
+    for sand in (args.pile_sands.split(",") if args.piles else ()):
+        errs, fails = grey_piles(args.piles, args.pile_seed, sand)
+        print(f"{sand.lower()} sand piles on a cluttered wall (seeds {args.pile_seed}-"
+              f"{args.pile_seed + args.piles - 1}): {len(errs)} of {args.piles} measured, "
+              f"largest flank error {max(errs, default=float('nan')):.2f} deg, mean "
+              f"{np.mean(errs) if errs else float('nan'):.2f}, over 1 deg "
+              f"{sum(e > 1 for e in errs)}")
         for f in fails:
             print(f"    not measured: {f}")
     print(f"rerun: PYTHONPATH=. taskset -c 1 python benchmarks/shape_real_photos.py "
           f"--photos {args.photos} --seed {args.seed}"
-          + (f" --piles {args.piles}" if args.piles else ""))
+          + (f" --piles {args.piles} --pile-seed {args.pile_seed} --pile-sands "
+             f"{args.pile_sands}" if args.piles else ""))
 
 
 if __name__ == "__main__":

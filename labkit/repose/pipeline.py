@@ -211,6 +211,11 @@ def _segment(rgb, lum, base_row, segmentation, sand_hue, min_saturation, source)
             if all(abs(b.row_at(mid) - s.row_at(mid)) >= 3 for s in bases):
                 bases.append(b)
         order = sorted(range(len(bases)), key=lambda i: float(bases[i].row_at(mid)))
+        if (0, "colour") in tried:
+            # the bright-below edge found first is the plate's top edge in most photos;
+            # an edge above it may cut across the pile (a box's edge meeting the flank),
+            # and the pile's top above such a line is pile-shaped too
+            order = [0] + [i for i in order if i != 0]
     else:
         order = [0]
     segs = (("intensity", intensity),) if segmentation == "intensity" else (

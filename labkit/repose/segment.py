@@ -224,6 +224,9 @@ def _shape_score(mask, base):
 
 #: Least shape score (monotony x solidity) of a second blob counted as a second pile.
 LOOSE_MONOTONY = 0.85
+#: Window (Gaussian sigma, px) over which the grain-scale speckle is averaged for the
+#: "speckled" candidate of :func:`segment_pile_intensity`.
+SPECKLE_SIGMA_PX = 3.0
 #: Openings (disc diameters, px) tried in turn on each colour-free candidate.
 OPEN_SIZES_PX = (5, 11, 21)
 
@@ -255,7 +258,9 @@ def _pile_components(cand, low, base, H, W, name, reasons, source):
             reasons.append(f"{name}: spans the image width")
             continue
         ok, score, why = _shape_score(mask, base)
-        if score >= LOOSE_MONOTONY:
+        if score >= LOOSE_MONOTONY and not why.startswith("ends in a cliff"):
+            # a second pile runs out onto the plate too; a box or a disc standing on it
+            # (as dark as a black sand) ends in a cliff
             loose.append(int(mask.sum()))
         if r0 <= 1 or c0 <= 1 or c1 >= W - 1:
             cut = cut or ok
@@ -330,11 +335,20 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
     m1 = cv2.GaussianBlur(raw * w, (0, 0), 2.0) / wn
     m2 = cv2.GaussianBlur(raw * raw * w, (0, 0), 2.0) / wn
     tex = np.sqrt(np.clip(m2 - m1 * m1, 0.0, None))
+    # grain-scale speckle: what a 3 x 3 median removes. A median keeps step edges and
+    # lines wider than a pixel, so clutter's outlines, which the local deviation above
+    # lights up as brightly as the sand, stay dark here
+    resid = np.abs(raw - cv2.medianBlur(raw, 3)) * w
+    speck = cv2.GaussianBlur(resid, (0, 0), SPECKLE_SIGMA_PX) / np.maximum(
+        cv2.GaussianBlur(w, (0, 0), SPECKLE_SIGMA_PX), 1e-3)
     cands = {}
     t_l = _otsu(lum[above])
     if t_l is not None:
         cands["brighter"] = lum > t_l
         cands["darker"] = lum < t_l
+    t_s = _otsu(np.log1p(speck[above]))
+    if t_s is not None:
+        cands["speckled"] = np.log1p(speck) > t_s
     t_t = _otsu(np.log1p(tex[above]))
     if t_t is not None:
         textured = np.log1p(tex) > t_t
@@ -346,8 +360,13 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
             cands["brighter, textured"] = cands["brighter"] & textured
             cands["darker, textured"] = cands["darker"] & textured
     low = above & (v < 4.0)
-    best, reasons, cut = None, [], None
+    best, reasons, cut, speckle_pile = None, [], None, False
     for order, (name, cand0) in enumerate(cands.items()):
+        if speckle_pile and "textured" in name:
+            # the local deviation lights up clutter's outlines as brightly as the sand
+            # (a flank touched by a box takes the box's edge); the speckle is the same
+            # cue without them, so the textured candidates are only its fallback
+            continue
         cand0 = (cand0 & above).astype(np.uint8)
         # growing openings cut the thin attachments (edges of clutter touching the pile,
         # a cable behind it) until one pile-shaped blob remains
@@ -362,6 +381,7 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
                 key = (round(found[0], 3), -order)
                 if best is None or key > best[0]:
                     best = (key, name, found)
+                speckle_pile = speckle_pile or name == "speckled"
                 break
     if best is None:
         if cut:  # a pile-shaped candidate ran off the edge (not merely: one was tried)
@@ -371,8 +391,57 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
         raise NoPileError(f"no pile found: no colour-free candidate is a single pile on the "
                           f"plate ({why})", file=source)
     _, name, (score, area, mask, bbox) = best
+    if name in ("speckled", "textured"):
+        mask = _snap_to_levels(mask, lum, above)
+        rr, cc = np.nonzero(mask)
+        bbox = (int(rr.min()), int(cc.min()), int(rr.max()) + 1, int(cc.max()) + 1)
+        area = int(mask.sum())
     soft = cv2.GaussianBlur(mask.astype(np.float32), (0, 0), 1.0)
     return Silhouette(mask=mask, soft=soft, bbox=bbox, area_px=area, method=name)
+
+
+#: Band (px) either side of a texture mask's outline re-read on the brightness by
+#: :func:`_snap_to_levels`, and the window (Gaussian sigma, px) of its local levels.
+SNAP_BAND_PX, SNAP_LEVEL_SIGMA_PX = 6, 12.0
+
+
+def _snap_to_levels(mask, lum, above):
+    """A texture mask's outline moved to where the brightness crosses half-way between
+    the sand just inside and the background just outside, wherever the two differ by at
+    least :data:`REFINE_MIN_CONTRAST`; elsewhere (clutter as bright as the sand touching
+    it) the texture outline stays.
+
+    A texture is averaged over a window, so its mask's edge lies up to a window outside
+    the sand where the sand meets a contrasting background (its grain-rough rim is
+    texture too) - further than :func:`refine_outline` searches.
+    """
+    import cv2
+    from scipy import ndimage
+
+    b = SNAP_BAND_PX
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * b + 1, 2 * b + 1))
+    m8 = mask.astype(np.uint8)
+    inner = cv2.erode(m8, disc).astype(np.float32)
+    grown = cv2.dilate(m8, disc)
+    ring = ((cv2.dilate(grown, disc) > 0) & (grown == 0) & above).astype(np.float32)
+    band = (grown > 0) & (inner == 0) & above
+
+    def level(w):
+        den = cv2.GaussianBlur(w, (0, 0), SNAP_LEVEL_SIGMA_PX)
+        num = cv2.GaussianBlur(lum * w, (0, 0), SNAP_LEVEL_SIGMA_PX)
+        return num / np.maximum(den, 1e-6), den
+
+    sand, ws = level(inner)
+    back, wb = level(ring)
+    ok = band & (ws > 0.02) & (wb > 0.02) & (np.abs(sand - back) >= REFINE_MIN_CONTRAST)
+    out = mask.copy()
+    out[ok] = np.abs(lum[ok] - sand[ok]) < np.abs(lum[ok] - back[ok])
+    lab, n = ndimage.label(out)
+    if n > 1:
+        keep = np.bincount(lab[mask & (inner > 0)], minlength=n + 1)
+        keep[0] = 0
+        out = lab == int(np.argmax(keep))
+    return ndimage.binary_fill_holes(out)
 
 
 #: Half-height of the colour windows above and below the outline used by

@@ -1,6 +1,8 @@
-"""Issue 17: a grey sand on a cluttered wall. The colour-free segmentation must not say the
-pile is cut by the image edge when nothing pile-shaped reached an edge."""
+"""Issue 17: a grey sand on a cluttered wall (the pile renderer's wall, sand RGB 150).
+Without colour the pile is told from clutter by its grain-scale speckle; clutter touching a
+flank or a box edge crossing the pile must not stop it or move the plate line."""
 
+import cv2
 import numpy as np
 import pytest
 
@@ -21,11 +23,33 @@ def _photo(seed):
     return synth.pile_photo(left, right, sand="Grey", seed=seed)
 
 
-def test_unfound_grey_pile_is_not_reported_as_cut(grey_sand):
-    # seed 503: the pile stands clear of every edge; a grey box and a cyan shape touch its
-    # left flank, so no colour-free candidate is pile-shaped (before the fix: "the pile is
-    # cut by the image edge; frame the whole pile")
+def test_grey_pile_with_clutter_on_its_flank_is_measured(grey_sand):
+    # seed 503: a grey box and a cyan shape touch the left flank, so no brighter / darker /
+    # textured candidate is pile-shaped (before the speckle candidate: not measured);
+    # measured -0.24 / -0.10 deg off the drawn 30.29 / 29.28
     img, truth = _photo(503)
+    r = measure_photo(img, source="grey.png").result
+    assert r.inputs["segmentation"] == "speckled"
+    assert r.left_deg == pytest.approx(truth["left_deg"], abs=1.0)
+    assert r.right_deg == pytest.approx(truth["right_deg"], abs=1.0)
+
+
+def test_box_edge_across_the_pile_is_not_taken_for_the_plate(grey_sand):
+    # seed 532: a dark box's top edge meets the left flank at mid-height; edges were tried
+    # top to bottom, so the pile's top above that line was measured (-2.39 / +2.40 deg,
+    # 20,396 px of a 79,000 px pile). The bright-below plate edge found first is tried first.
+    img, truth = _photo(532)
+    m = measure_photo(img, source="grey.png")
+    assert m.baseline.row_at(600) == pytest.approx(truth["base_row"], abs=2.0)
+    assert m.result.left_deg == pytest.approx(truth["left_deg"], abs=1.0)
+    assert m.result.right_deg == pytest.approx(truth["right_deg"], abs=1.0)
+
+
+def test_unfound_grey_pile_is_not_reported_as_cut(grey_sand):
+    # the same photo out of focus (Gaussian sigma 3 px): no speckle is left, the clutter on
+    # the flank spoils every other candidate, and nothing pile-shaped reached an edge
+    img, truth = _photo(503)
+    img = cv2.GaussianBlur(img, (0, 0), 3.0)
     with pytest.raises(NoPileError) as exc:
         measure_photo(img, source="grey.png")
     assert not isinstance(exc.value, PileCutError)
@@ -36,6 +60,6 @@ def test_unfound_grey_pile_is_not_reported_as_cut(grey_sand):
 def test_grey_pile_clear_of_clutter_is_measured(grey_sand):
     img, truth = _photo(500)
     r = measure_photo(img, source="grey.png").result
-    # measured 34.6 / 35.4 deg for 34.2 / 35.6
+    # measured +0.28 / -0.34 deg off the drawn 34.17 / 35.58
     assert r.left_deg == pytest.approx(truth["left_deg"], abs=1.0)
     assert r.right_deg == pytest.approx(truth["right_deg"], abs=1.0)
