@@ -173,7 +173,10 @@ def propose_tests(predict: Predictor, model: ModelFile, table: MeasurementTable,
                     s = s.get(lv, float(np.mean(list(s.values()))) if s else c.probe)
                 cfg = dict(base)
                 cfg.update(c.enable)
-                cfg[c.param] = float(c.probe if s is None else s)
+                # a linear strength outside the candidate's physical range (a negative
+                # surface energy) is no state the model can run: the nearest one it can
+                s = float(c.probe if s is None else s)
+                cfg[c.param] = min(max(s, c.lower), c.upper)
                 cfgs[name].append(cfg)
             rows.append(combo)
         if not rows:

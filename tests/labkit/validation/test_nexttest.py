@@ -60,3 +60,31 @@ def test_a_design_that_separates_already_proposes_nothing():
         raise AssertionError("no run expected")
 
     assert propose_tests(no_runs, model, table, res.calibration, res.diagnosis) == []
+
+
+def test_a_strength_outside_the_physical_range_is_run_at_its_bound():
+    # on the DEM drum (benchmarks/nexttest_drum.py, truth cohesion) the linear fit put
+    # surface energy at -0.00097 J/m^2 and every proposal run failed ("surface_energy must
+    # be >= 0"); the candidate is run at its lower bound instead
+    design = confounded_design()
+    t = truth(effects={"rolling_resistance": {"mu_r": 0.1}})
+    meas = synthesize(toy_predict, t, design, noise_deg=0.5, seed=3)
+    model = ModelFile.from_dict(MODEL)
+    table = MeasurementTable.from_frame(meas)
+    res = validate(toy_predict, model, table)
+    seen = []
+
+    def recording(configs, seeds):
+        seen.extend(configs)
+        return toy_predict(configs, seeds)
+
+    class Negative:
+        @staticmethod
+        def strengths():
+            return {"rolling_resistance": 0.1, "cohesion": -0.3}
+
+    props = propose_tests(recording, model, table, res.calibration, Negative(),
+                          pairs=[("rolling_resistance", "cohesion")], n_best=2)
+    gammas = [c["effects.cohesion.gamma"] for c in seen if "effects.cohesion.gamma" in c]
+    assert gammas and all(g == 0.0 for g in gammas)  # MODEL: cohesion lower = 0.0
+    assert props and all(p.pair == ("rolling_resistance", "cohesion") for p in props)
