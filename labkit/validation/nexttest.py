@@ -29,11 +29,16 @@ from labkit.validation.fit import Calibration, Predictor
 from labkit.validation.measurements import MeasurementTable
 from labkit.validation.modelfile import ModelFile
 
-__all__ = ["TestProposal", "propose_tests", "pairs_to_separate", "MAX_LEVELS"]
+__all__ = ["TestProposal", "propose_tests", "pairs_to_separate", "MAX_LEVELS", "MIN_GAIN"]
 
 #: A numeric column with more distinct values than this contributes its minimum, median
 #: and maximum to the candidate conditions, not every value.
 MAX_LEVELS = 6
+#: Least expected evidence (chi-square) of a proposal: below one standard deviation of
+#: separation a measurement there would not tell the pair apart, so it is not proposed
+#: (on the DEM drum the second-best condition for cohesion against rolling resistance
+#: separated them by 0.1 deg, gain 0.0).
+MIN_GAIN = 1.0
 
 
 @dataclass(frozen=True)
@@ -112,7 +117,7 @@ def propose_tests(predict: Predictor, model: ModelFile, table: MeasurementTable,
     seeds : sequence of int, optional
         Default the calibration's.
     n_best : int
-        Proposals kept per pair.
+        Proposals kept per pair (at most; none whose gain is below :data:`MIN_GAIN`).
     max_candidates : int
         At most this many candidate conditions are run (a seeded random subset of the
         combinations when there are more): each costs ``2 x seeds`` model runs per pair.
@@ -195,6 +200,8 @@ def propose_tests(predict: Predictor, model: ModelFile, table: MeasurementTable,
         # difference: keep one of each (the first), so the few proposals differ in kind
         kept, taken = [], set()
         for t in props:
+            if t.gain < MIN_GAIN:
+                break  # sorted: a measurement here would not tell the pair apart
             tag = round(t.difference_deg / (0.1 * sd))
             if tag in taken:
                 continue
