@@ -220,7 +220,8 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
                 status[2] = chunk_bad[c, 1]
                 status[3] = chunk_bad[c, 2]
                 status[4] = chunk_bad[c, 3]
-                status[6] = max(status[6], chunk_peak.max())
+                for cc in range(C):
+                    status[6] = max(status[6], chunk_peak[cc])
                 return pi, pj, ph, qi, qw, qh, done, rebuilds
         # ---- per-ball effects (composed at build time)
 {body_effects}
@@ -244,14 +245,18 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
         if dmaxc == np.inf:
             status[0] = 3.0
             status[1] = step
-            status[6] = max(status[6], chunk_peak.max())
+            for cc in range(C):
+                status[6] = max(status[6], chunk_peak[cc])
             return pi, pj, ph, qi, qw, qh, done, rebuilds
         dm = math.sqrt(dmaxc)
         if dm > half_skin or dm + wmax > skin:
             need = True
     if need:
         status[5] = 1.0
-    status[6] = max(status[6], chunk_peak.max())
+    # the largest overlap seen, as a loop: an array's .max() compiles numba's generic
+    # reduction (about 1 s of a cold start)
+    for cc in range(C):
+        status[6] = max(status[6], chunk_peak[cc])
     return pi, pj, ph, qi, qw, qh, done, rebuilds
 '''
 

@@ -10,6 +10,98 @@ Both lists are sorted by key (``i * n + j`` and ``i * nw + w``) so history is me
 import numpy as np
 from numba import njit
 
+# The helpers below (and the x-bins of build_wall_pairs) replace np.median, np.argsort,
+# np.sort, np.searchsorted, array reductions and slice copies inside the list builders:
+# numba compiles each of those from its generic library implementation (quicksort and
+# partition factories, the shape-checked slice assignment with its formatted error
+# message), which cost about 13 of the 33 s of the engine's cold first call
+# (benchmarks/README.md, cold compile); these loops compile in a fraction of that.
+
+
+@njit(cache=True)
+def _median(a):
+    """Median of a float array (mean of the two middle values when even): quickselect
+    on a copy."""
+    n = a.shape[0]
+    w = np.empty(n)
+    for i in range(n):
+        w[i] = a[i]
+    hi_v = _select(w, n // 2)
+    if n % 2 == 1:
+        return hi_v
+    lo_v = w[0]
+    for i in range(1, n // 2):
+        if w[i] > lo_v:
+            lo_v = w[i]
+    return 0.5 * (lo_v + hi_v)
+
+
+@njit(cache=True)
+def _select(w, k):
+    """Rearrange ``w`` so that ``w[k]`` holds its k-th smallest value, everything before it
+    is <= and everything after >= (Hoare's selection, median-of-three pivot)."""
+    lo = 0
+    hi = w.shape[0] - 1
+    while hi > lo:
+        mid = (lo + hi) // 2
+        a, b, c = w[lo], w[mid], w[hi]
+        piv = max(min(a, b), min(max(a, b), c))
+        i = lo
+        j = hi
+        while i <= j:
+            while w[i] < piv:
+                i += 1
+            while w[j] > piv:
+                j -= 1
+            if i <= j:
+                t = w[i]
+                w[i] = w[j]
+                w[j] = t
+                i += 1
+                j -= 1
+        if k <= j:
+            hi = j
+        elif k >= i:
+            lo = i
+        else:
+            break
+    return w[k]
+
+
+@njit(cache=True)
+def _sort_int(v, m):
+    """The first ``m`` values of an int64 array, sorted (bottom-up merge sort)."""
+    a = np.empty(m, np.int64)
+    b = np.empty(m, np.int64)
+    for i in range(m):
+        a[i] = v[i]
+    width = 1
+    while width < m:
+        for lo in range(0, m, 2 * width):
+            mid = min(lo + width, m)
+            hi = min(lo + 2 * width, m)
+            i = lo
+            j = mid
+            for k in range(lo, hi):
+                if i < mid and (j >= hi or a[i] <= a[j]):
+                    b[k] = a[i]
+                    i += 1
+                else:
+                    b[k] = a[j]
+                    j += 1
+        a, b = b, a
+        width *= 2
+    return a
+
+
+@njit(cache=True)
+def _grow(a, m, cap):
+    """A copy of ``a[:m]`` in a new int64 array of length ``cap``."""
+    out = np.empty(cap, np.int64)
+    for k in range(m):
+        out[k] = a[k]
+    return out
+
 
 @njit(cache=True)
 def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
@@ -31,13 +123,18 @@ def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
     nh = old_h.shape[1]
     if n < 2:
         return np.empty(0, np.int64), np.empty(0, np.int64), np.zeros((0, nh))
-    xmin = x.min()
-    ymin = y.min()
-    xmax = x.max()
-    ymax = y.max()
+    xmin = x[0]
+    ymin = y[0]
+    xmax = x[0]
+    ymax = y[0]
+    for i in range(1, n):
+        xmin = min(xmin, x[i])
+        xmax = max(xmax, x[i])
+        ymin = min(ymin, y[i])
+        ymax = max(ymax, y[i])
     # cells for a typical ball; each pair is found from its larger ball, which searches
     # as many cells as its own reach 2 r + skin needs
-    cs = 2.0 * np.median(r) + skin
+    cs = 2.0 * _median(r) + skin
     area = (xmax - xmin + cs) * (ymax - ymin + cs)
     if area / (cs * cs) > 32.0 * n + 64.0:
         cs = np.sqrt(area / (32.0 * n + 64.0))
@@ -94,12 +191,8 @@ def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
             bound += head[yy * ncx + x1 + 2] - head[yy * ncx + x0 + 1]
         if m + bound > cap:
             cap = 2 * (m + bound)
-            na = np.empty(cap, np.int64)
-            nb = np.empty(cap, np.int64)
-            na[:m] = pa[:m]
-            nb[:m] = pb[:m]
-            pa = na
-            pb = nb
+            pa = _grow(pa, m, cap)
+            pb = _grow(pb, m, cap)
         xi = x[i]
         yi = y[i]
         rsk = ri + skin
@@ -124,7 +217,9 @@ def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
         first[i + 1] += first[i]
     pi = np.empty(m, np.int64)
     pj = np.empty(m, np.int64)
-    put = first[:-1].copy()
+    put = np.empty(n, np.int64)
+    for i in range(n):
+        put[i] = first[i]
     for k in range(m):
         a = pa[k]
         q = put[a]
@@ -169,7 +264,7 @@ def build_wall_pairs(x, y, r, wax, way, wbx, wby, wact, skin, old_i, old_w, old_
     """Ball-wall Verlet list with history merged from the previous list.
 
     Each wall tests only the balls whose centres fall in its bounding box grown by the
-    largest radius and the skin (balls sorted by x, found by bisection): a drum of 72 short
+    largest radius and the skin (balls binned by x, in bins of that margin): a drum of 72 short
     segments rebuilt every ~17 steps spent about as long here, testing every ball against
     every wall, as on the contacts. The pairs come out sorted by ``i * nw + w``, the order of
     the brute-force loop, so forces sum in the same order.
@@ -180,14 +275,46 @@ def build_wall_pairs(x, y, r, wax, way, wbx, wby, wact, skin, old_i, old_w, old_
     keys = np.empty(2 * n + 16, np.int64)
     m = 0
     if n > 0 and nw > 0:
-        order = np.argsort(x)
-        xs = x[order]
-        grow = r.max() + skin
+        # balls binned by x (a counting sort into bins of about the search margin): each
+        # wall scans the bins its grown x-range overlaps; the distance test decides
+        rmax = r[0]
+        xmin = x[0]
+        xmax = x[0]
+        for i in range(1, n):
+            rmax = max(rmax, r[i])
+            xmin = min(xmin, x[i])
+            xmax = max(xmax, x[i])
+        grow = rmax + skin
+        nb = min(int((xmax - xmin) / grow) + 1, n)
+        bw = (xmax - xmin) / nb + 1e-300
+        start = np.zeros(nb + 1, np.int64)
+        bin_of = np.empty(n, np.int64)
+        for i in range(n):
+            fb = (x[i] - xmin) / bw
+            b = nb - 1  # also where x is not finite: an index stays inside the bins
+            if fb < nb - 1:
+                b = int(fb) if fb > 0.0 else 0
+            bin_of[i] = b
+            start[b + 1] += 1
+        for b in range(nb):
+            start[b + 1] += start[b]
+        order = np.empty(n, np.int64)
+        fill = np.empty(nb, np.int64)
+        for b in range(nb):
+            fill[b] = start[b]
+        for i in range(n):
+            b = bin_of[i]
+            order[fill[b]] = i
+            fill[b] += 1
         for w in range(nw):
             if wact[w] == 0:
                 continue
-            lo = np.searchsorted(xs, min(wax[w], wbx[w]) - grow)
-            hi = np.searchsorted(xs, max(wax[w], wbx[w]) + grow, side="right")
+            blo = (min(wax[w], wbx[w]) - grow - xmin) / bw
+            bhi = (max(wax[w], wbx[w]) + grow - xmin) / bw
+            if bhi < 0.0 or blo >= nb:
+                continue
+            lo = start[int(max(blo, 0.0))]
+            hi = start[int(min(bhi, nb - 1.0)) + 1]
             ylo = min(way[w], wby[w]) - grow
             yhi = max(way[w], wby[w]) + grow
             for q in range(lo, hi):
@@ -204,14 +331,15 @@ def build_wall_pairs(x, y, r, wax, way, wbx, wby, wact, skin, old_i, old_w, old_
                 rr = r[i] + skin
                 if dx * dx + dy * dy < rr * rr:
                     if m == keys.shape[0]:
-                        grown = np.empty(2 * m, np.int64)
-                        grown[:m] = keys[:m]
-                        keys = grown
+                        keys = _grow(keys, m, 2 * m)
                     keys[m] = i * nw + w
                     m += 1
-    keys = np.sort(keys[:m])
-    qi = keys // nw if nw > 0 else keys
-    qw = keys % nw if nw > 0 else keys
+    keys = _sort_int(keys, m)
+    qi = np.empty(m, np.int64)
+    qw = np.empty(m, np.int64)
+    for k in range(m):
+        qi[k] = keys[k] // nw
+        qw[k] = keys[k] % nw
     qh = np.zeros((m, nh))
     a = 0
     nold = old_i.shape[0]

@@ -54,3 +54,62 @@ def test_history_follows_its_pair():
     pi2, pj2, ph2 = build_pairs(x, y, r, clump, 2.0e-3, pi, pj, ph)
     assert list(zip(pi2.tolist(), pj2.tolist(), strict=True)) == [(0, 1), (0, 2), (1, 2)]
     assert ph2[2].tolist() == [7.0, 8.0] and not ph2[:2].any()
+
+
+def test_list_builder_helpers_match_numpy():
+    # the builders' own median and sort (they replace numpy's inside the kernels to cut
+    # the cold compile) give numpy's results, ties included
+    from dem.neighbours import _median, _sort_int
+
+    g = np.random.default_rng(0)
+    for n in (1, 2, 3, 4, 5, 10, 101, 1000):
+        a = g.random(n)
+        a[::3] = a[0]  # ties
+        assert _median(a) == np.median(a)
+        v = g.integers(0, 50, n)
+        assert np.array_equal(_sort_int(v, n), np.sort(v))
+
+
+def _wall_pairs_brute(x, y, r, wax, way, wbx, wby, wact, skin):
+    keys = []
+    for i in range(len(x)):
+        for w in range(len(wax)):
+            if not wact[w]:
+                continue
+            ex, ey = wbx[w] - wax[w], wby[w] - way[w]
+            l2 = ex * ex + ey * ey
+            t = 0.0 if l2 == 0 else ((x[i] - wax[w]) * ex + (y[i] - way[w]) * ey) / l2
+            t = min(max(t, 0.0), 1.0)
+            dx, dy = x[i] - (wax[w] + t * ex), y[i] - (way[w] + t * ey)
+            if dx * dx + dy * dy < (r[i] + skin) ** 2:
+                keys.append(i * len(wax) + w)
+    return sorted(keys)
+
+
+@pytest.mark.parametrize("case", ["spread", "one column", "walls outside"])
+def test_wall_list_equals_brute_force(case):
+    # the x-binned search finds exactly the pairs a scan of every ball against every
+    # active wall finds, in key order
+    from dem.neighbours import build_wall_pairs
+
+    g = np.random.default_rng(3)
+    n, nw = 400, 40
+    x = g.random(n) * 0.1
+    if case == "one column":
+        x[:] = 0.05  # every ball in one bin
+    y = g.random(n) * 0.05
+    r = 1e-3 * (0.5 + g.random(n))
+    wax, way = g.random(nw) * 0.1, g.random(nw) * 0.05
+    if case == "walls outside":
+        wax[::2] += 0.5  # right of every ball
+        wax[1::4] -= 0.5
+    wbx, wby = wax + g.normal(0, 0.01, nw), way + g.normal(0, 0.01, nw)
+    wbx[0], wby[0] = wax[0], way[0]  # a zero-length wall
+    wact = (g.random(nw) < 0.8).astype(np.int64)
+    skin = 2e-4
+    none_i, none_h = np.empty(0, np.int64), np.zeros((0, 2))
+    qi, qw, qh = build_wall_pairs(x, y, r, wax, way, wbx, wby, wact, skin, none_i, none_i,
+                                  none_h)
+    want = _wall_pairs_brute(x, y, r, wax, way, wbx, wby, wact, skin)
+    assert len(want) > 20
+    assert list(qi * nw + qw) == want
