@@ -95,6 +95,37 @@ def _sort_int(v, m):
 
 
 @njit(cache=True)
+def _extent(a):
+    """(min, max) of a non-empty float array."""
+    lo = a[0]
+    hi = a[0]
+    for i in range(1, a.shape[0]):
+        lo = min(lo, a[i])
+        hi = max(hi, a[i])
+    return lo, hi
+
+
+@njit(cache=True)
+def _buckets(key, m, nb):
+    """Counting sort of ``key[:m]`` (ints in 0..nb-1): ``start`` (nb + 1; bucket b is
+    ``order[start[b]:start[b + 1]]``) and ``order``, the indices in key order, stable."""
+    start = np.zeros(nb + 1, np.int64)
+    for k in range(m):
+        start[key[k] + 1] += 1
+    for b in range(nb):
+        start[b + 1] += start[b]
+    fill = np.empty(nb, np.int64)
+    for b in range(nb):
+        fill[b] = start[b]
+    order = np.empty(m, np.int64)
+    for k in range(m):
+        b = key[k]
+        order[fill[b]] = k
+        fill[b] += 1
+    return start, order
+
+
+@njit(cache=True)
 def _grow(a, m, cap):
     """A copy of ``a[:m]`` in a new int64 array of length ``cap``."""
     out = np.empty(cap, np.int64)
@@ -123,15 +154,8 @@ def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
     nh = old_h.shape[1]
     if n < 2:
         return np.empty(0, np.int64), np.empty(0, np.int64), np.zeros((0, nh))
-    xmin = x[0]
-    ymin = y[0]
-    xmax = x[0]
-    ymax = y[0]
-    for i in range(1, n):
-        xmin = min(xmin, x[i])
-        xmax = max(xmax, x[i])
-        ymin = min(ymin, y[i])
-        ymax = max(ymax, y[i])
+    xmin, xmax = _extent(x)
+    ymin, ymax = _extent(y)
     # cells for a typical ball; each pair is found from its larger ball, which searches
     # as many cells as its own reach 2 r + skin needs
     cs = 2.0 * _median(r) + skin
@@ -210,22 +234,12 @@ def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
                 pb[m] = max(i, j)
                 m += np.int64(hit)
     # counting sort by the first index, then each ball's partners in increasing order
-    first = np.zeros(n + 1, np.int64)
-    for k in range(m):
-        first[pa[k] + 1] += 1
-    for i in range(n):
-        first[i + 1] += first[i]
+    first, by_first = _buckets(pa, m, n)
     pi = np.empty(m, np.int64)
     pj = np.empty(m, np.int64)
-    put = np.empty(n, np.int64)
-    for i in range(n):
-        put[i] = first[i]
-    for k in range(m):
-        a = pa[k]
-        q = put[a]
-        pi[q] = a
-        pj[q] = pb[k]
-        put[a] = q + 1
+    for q in range(m):
+        pi[q] = pa[by_first[q]]
+        pj[q] = pb[by_first[q]]
     for i in range(n):
         m0 = first[i]
         for a in range(m0 + 1, first[i + 1]):
@@ -277,17 +291,10 @@ def build_wall_pairs(x, y, r, wax, way, wbx, wby, wact, skin, old_i, old_w, old_
     if n > 0 and nw > 0:
         # balls binned by x (a counting sort into bins of about the search margin): each
         # wall scans the bins its grown x-range overlaps; the distance test decides
-        rmax = r[0]
-        xmin = x[0]
-        xmax = x[0]
-        for i in range(1, n):
-            rmax = max(rmax, r[i])
-            xmin = min(xmin, x[i])
-            xmax = max(xmax, x[i])
-        grow = rmax + skin
+        xmin, xmax = _extent(x)
+        grow = _extent(r)[1] + skin
         nb = min(int((xmax - xmin) / grow) + 1, n)
         bw = (xmax - xmin) / nb + 1e-300
-        start = np.zeros(nb + 1, np.int64)
         bin_of = np.empty(n, np.int64)
         for i in range(n):
             fb = (x[i] - xmin) / bw
@@ -295,17 +302,7 @@ def build_wall_pairs(x, y, r, wax, way, wbx, wby, wact, skin, old_i, old_w, old_
             if fb < nb - 1:
                 b = int(fb) if fb > 0.0 else 0
             bin_of[i] = b
-            start[b + 1] += 1
-        for b in range(nb):
-            start[b + 1] += start[b]
-        order = np.empty(n, np.int64)
-        fill = np.empty(nb, np.int64)
-        for b in range(nb):
-            fill[b] = start[b]
-        for i in range(n):
-            b = bin_of[i]
-            order[fill[b]] = i
-            fill[b] += 1
+        start, order = _buckets(bin_of, n, nb)
         for w in range(nw):
             if wact[w] == 0:
                 continue
