@@ -2,7 +2,7 @@
 diagnosis's ranking, the fitted strength against the truth and the RMSE before/after.
 
 Run:  python benchmarks/diagnose_hidden.py [--test drum|funnel] [--seeds 1,2] [--store PATH]
-      [--write-sample samples/hidden]
+      [--rows all|disks] [--write-sample samples/hidden]
       python benchmarks/diagnose_hidden.py --sample-only samples/hidden
 
 ``--write-sample DIR`` also writes the shipped hidden-effect example (measurements,
@@ -23,9 +23,12 @@ from labkit.validation.engine import DemPredictor  # noqa: E402
 from labkit.validation.hidden import (  # noqa: E402
     CASE_SEEDS,
     DRUM_SETUP,
+    FUNNEL_SEEDS,
+    FUNNEL_SETUP,
     STANDARD_MODEL,
     STANDARD_TRUTH,
     HiddenCase,
+    disk_rows,
     run_hidden,
     standard_cases,
     standard_design,
@@ -39,12 +42,15 @@ from labkit.validation.synth import synthesize  # noqa: E402
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--test", choices=["drum", "funnel"], default="drum",
-                    help="virtual test: the standard drum (hidden.DRUM_SETUP) or the quick "
-                         "funnel pour")
+                    help="virtual test: the standard drum (hidden.DRUM_SETUP) or the "
+                         "standard funnel pour (hidden.FUNNEL_SETUP)")
     ap.add_argument("--seeds", default=None,
-                    help="DEM seeds per row for every case (comma list; default 1,2 and "
-                         "hidden.CASE_SEEDS, as the CI test)")
-    ap.add_argument("--count", type=int, default=150, help="grains per test")
+                    help="DEM seeds per row for every case (comma list; default: drum 1,2 "
+                         "and hidden.CASE_SEEDS, as the CI test; funnel hidden.FUNNEL_SEEDS)")
+    ap.add_argument("--count", type=int, default=None,
+                    help="grains per test (default: drum 150, funnel the standard preset's)")
+    ap.add_argument("--rows", choices=["all", "disks"], default="all",
+                    help="the standard 8-row design, or its 4 disk rows (hidden.disk_rows)")
     ap.add_argument("--cases", default=None,
                     help="only these cases (comma list of names, e.g. cohesion)")
     ap.add_argument("--no-user", action="store_true",
@@ -57,8 +63,13 @@ def main(argv=None):
     ap.add_argument("--write-sample", default=None, metavar="DIR",
                     help="also write the shipped hidden-effect sample into DIR")
     args = ap.parse_args(argv)
-    seeds = (1, 2) if args.seeds is None else tuple(int(s) for s in args.seeds.split(","))
-    case_seeds = CASE_SEEDS if args.seeds is None else None
+    if args.seeds is not None:
+        seeds, case_seeds = tuple(int(s) for s in args.seeds.split(",")), None
+    elif args.test == "funnel":
+        # every case at the funnel's seed count: cohesion's extra seeds are the drum's
+        seeds, case_seeds = FUNNEL_SEEDS, None
+    else:
+        seeds, case_seeds = (1, 2), CASE_SEEDS
     setup = test_setup(args.test, args.count)
     predict = DemPredictor(store=args.store, workers=args.workers, progress=True)
     model = standard_model(setup, seeds=seeds, **STANDARD_MODEL)
@@ -78,24 +89,38 @@ def main(argv=None):
         keep = set(args.cases.split(","))
         cases = [c for c in cases if c.name in keep]
     in_process = DemPredictor(store=args.store, workers=1, progress=False)
+    design = standard_design() if args.rows == "all" else disk_rows()
+    costs = []
     for case in cases:
         t = time.perf_counter()
-        r = run_hidden(predict, model, standard_design(), case, noise_deg=args.noise,
+        n0 = (predict.runs_new + in_process.runs_new, predict.runs_cached
+              + in_process.runs_cached)
+        r = run_hidden(predict, model, design, case, noise_deg=args.noise,
                        noise_seed=11, after_iter=args.after_iter, truth_predict=in_process
                        if case.hidden == "unexplained" else None)
         results.append(r)
-        print(r.line(), f"[{time.perf_counter() - t:.0f} s]", flush=True)
+        costs.append((time.perf_counter() - t,
+                      predict.runs_new + in_process.runs_new - n0[0],
+                      predict.runs_cached + in_process.runs_cached - n0[1]))
+        print(r.line(), f"[{costs[-1][0]:.0f} s, runs new {costs[-1][1]}, reused "
+              f"{costs[-1][2]}]", flush=True)
     print(f"\n{'case':<22s} {'verdict':<18s} {'first':<20s} {'strength fit / truth':<28s}"
-          f" {'RMSE before':>11s} {'after':>6s}")
-    for r in results:
+          f" {'RMSE before':>11s} {'after':>6s} {'seed sd':>7s} {'wall s':>7s} "
+          f"{'new':>5s} {'reused':>6s}")
+    for r, (w, new, old) in zip(results, costs, strict=True):
         st = ("-" if r.truth_value is None
               else f"{_v(r.strength_fitted)} / {_v(r.truth_value)}")
         after = "-" if r.rmse_after is None else f"{r.rmse_after:.2f}"
-        print(f"{r.case:<22s} {r.verdict:<18s} {r.ranking[0]:<20s} {st:<28s}"
-              f" {r.rmse_before:11.2f} {after:>6s}  {'ok' if r.passed else 'FAIL'}")
+        sd = "-" if r.model_sd_deg is None else f"{r.model_sd_deg:.2f}"
+        first = r.ranking[0] if r.ranking else "-"
+        print(f"{r.case:<22s} {r.verdict:<18s} {first:<20s} {st:<28s}"
+              f" {r.rmse_before:11.2f} {after:>6s} {sd:>7s} {w:7.0f} {new:5d} {old:6d}"
+              f"  {'ok' if r.passed else 'FAIL'}")
     per = "".join(f", {k} {v}" for k, v in (case_seeds or {}).items())
-    print(f"\nnoise {args.noise} deg; seeds {seeds}{per}; {args.count} grains; "
-          f"runs new {predict.runs_new}, reused {predict.runs_cached}; "
+    grains = setup.get("particle_count") or "the preset's"
+    print(f"\ntest {args.test}; rows {args.rows}; noise {args.noise} deg; seeds {seeds}{per}; "
+          f"{grains} grains; runs new {predict.runs_new + in_process.runs_new}, reused "
+          f"{predict.runs_cached + in_process.runs_cached}; "
           f"wall {time.perf_counter() - t0:.0f} s")
     print("rerun: python benchmarks/diagnose_hidden.py " + " ".join(argv or sys.argv[1:]))
     if args.write_sample:
@@ -103,11 +128,13 @@ def main(argv=None):
     return 0 if all(r.passed for r in results) else 1
 
 
-def test_setup(test: str, count: int) -> dict:
-    """The virtual test's setup: the standard drum, or the quick funnel pour."""
+def test_setup(test: str, count: int | None) -> dict:
+    """The virtual test's setup: the standard drum (150 grains unless ``count``), or the
+    standard funnel pour of :data:`labkit.validation.hidden.FUNNEL_SETUP` (its preset's
+    grain count unless ``count``)."""
     if test == "drum":
-        return {**DRUM_SETUP, "particle_count": count}
-    return {"preset": "quick", "particle_count": count}
+        return {**DRUM_SETUP, "particle_count": 150 if count is None else count}
+    return dict(FUNNEL_SETUP) if count is None else {**FUNNEL_SETUP, "particle_count": count}
 
 
 def sample_main(argv=None):

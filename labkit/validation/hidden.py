@@ -16,6 +16,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+import numpy as np
 import pandas as pd
 
 from labkit.validation.fit import metrics
@@ -26,7 +27,8 @@ from labkit.validation.workflow import add_effects, validate
 
 __all__ = ["HiddenCase", "HiddenResult", "run_hidden", "STRENGTH_TOLERANCE",
            "RMSE_FACTOR", "standard_design", "standard_model", "standard_truth",
-           "standard_cases", "CASE_SEEDS", "DRUM_SETUP", "STANDARD_TRUTH", "STANDARD_MODEL"]
+           "standard_cases", "disk_rows", "CASE_SEEDS", "DRUM_SETUP", "FUNNEL_SETUP",
+           "FUNNEL_SEEDS", "STANDARD_TRUTH", "STANDARD_MODEL"]
 
 #: Fitted strength must be within this fraction of the truth (issue 8).
 STRENGTH_TOLERANCE = 0.30
@@ -66,6 +68,7 @@ class HiddenResult:
     truth_value: object = None
     follows: str | None = None
     noise_floor_deg: float | None = None
+    model_sd_deg: float | None = None
     after_notes: tuple = ()
     failures: tuple = field(default=())
 
@@ -76,6 +79,8 @@ class HiddenResult:
     def line(self) -> str:
         s = (f"{self.case:<22s} verdict={self.verdict!r:<20s} ranking={list(self.ranking)}"
              f" RMSE before {self.rmse_before:.2f}")
+        if self.model_sd_deg is not None:
+            s += f" (base model's seed sd {self.model_sd_deg:.2f})"
         if self.rmse_after is not None:
             s += (f" after {self.rmse_after:.2f} (noise {self.noise_deg:.2f}, floor with "
                   f"seed scatter {self.noise_floor_deg:.2f})")
@@ -128,9 +133,13 @@ def run_hidden(predict, model: ModelFile, design: pd.DataFrame, case: HiddenCase
     conf = tuple(d.confusable_with(first)) if first else ()
     failures = []
     rmse0 = res.metrics["rmse_deg"]
+    spread = res.calibration.spread
+    # the seed sd pooled over rows, as the calibration weighs it (None with one seed)
+    model_sd = (math.sqrt(float(np.mean(spread**2))) if spread.size
+                and np.isfinite(spread).all() else None)
     out = dict(case=case.name, hidden=case.hidden, verdict=d.verdict, best=d.best,
                ranking=ranking, confusable_with_first=conf, message=d.message,
-               noise_deg=noise_deg, rmse_before=rmse0,
+               noise_deg=noise_deg, rmse_before=rmse0, model_sd_deg=model_sd,
                follows=d.follows["covariate"] if d.follows else None)
     if case.hidden is None:
         if d.verdict != "no effect needed":
@@ -209,6 +218,35 @@ DRUM_SETUP = {"preset": "quick", "geometry": "drum", "particle_count": 150,
               "contact": {"youngs_modulus_pa": 3.0e5, "time_step_s": 5.0e-5,
                           "local_damping": 0.0}}
 
+#: The funnel version of the standard check: the lab's own test, as the ``standard`` preset
+#: pours it (:mod:`labkit.simulate.config`: 500 grains, Hertz E = 5e6 Pa, the time step
+#: capped at 0.3 of the critical step of the smallest member, so the fine class runs a
+#: shorter one, 20 mm drop or 1.5 pile heights, local damping 0.2, settled to rest at
+#: KE < 1e-5 of the PE released, flanks fitted over 10-90 %), on the design's disks and
+#: two-ball clumps. Measured on one core (``benchmarks/README.md``, "The hidden-effect check
+#: on the funnel"): over the 36 configurations the 8-seed benchmark ran (the base model at
+#: five frictions and the candidates' probes, 288 runs), the seed-to-seed sd pooled by the
+#: design's shape and sieve class was 1.28 / 1.15 deg (disks / two-ball clumps, No.16-No.40)
+#: and 2.28 / 2.86 deg (No.30-No.50), 2.02 deg over all; a run took 7.8 s on average (median
+#: 6.4; 13-18 s where a low base friction lets the pile spread). A seed's pile does not
+#: keep its deviation when the friction changes (friction 0.4 against 0.5, 8 seeds, the four
+#: base configurations: correlation -0.53 to 0.57, paired differences 1.5-3.7 deg), so
+#: common random numbers do not help. Settling to 1e-4 instead cost 22-26 % less a run on
+#: three of the four base configurations (3 % more on the fourth) at about the same sd
+#: (1.55 / 1.55 / 1.12 / 2.44 deg against 1.55 / 1.16 / 1.16 / 2.41, seeds 1-8 at friction
+#: 0.5) but stands 0.05-0.76 deg steeper, not at rest: kept at rest, the preset users
+#: calibrate with.
+FUNNEL_SETUP = {"preset": "standard"}
+#: Seeds a row of the funnel check. The RMSE criterion (1.5 x 0.5 deg = 0.75) is what a
+#: perfect model shows when the truth's and the model's seed means (independent: see above)
+#: each scatter by sqrt((0.75^2 - 0.5^2) / 2) = 0.395 deg on average over the rows, i.e.
+#: 2.02^2 / 0.395^2 = 26.2, 27 seeds a row at the measured pooled sd. That is about 28
+#: runs a seed for the case without a hidden effect (224 new runs at 8 seeds): 756 runs,
+#: about 1.6 h on one core, before any effect case's re-calibration. The benchmark ran
+#: 8 seeds (``--seeds``); what it showed and what the rest would cost is in
+#: benchmarks/README.md.
+FUNNEL_SEEDS = tuple(range(1, 28))
+
 #: The truths of the standard check (``standard_cases`` keywords): grain friction 0.5,
 #: where the drum's angle still follows it (measured: 41.9, 43.0, 44.0 deg at 0.4, 0.5,
 #: 0.7); each hidden effect moves some rows' angles by several degrees.
@@ -237,6 +275,14 @@ def standard_design() -> pd.DataFrame:
                              "d50_mm": D50_MM[sieve],
                              "humidity": "humid" if sign else "dry"})
     return pd.DataFrame(rows)
+
+
+def disk_rows() -> pd.DataFrame:
+    """The standard design's four disk rows (``balls_per_clump`` 1): base plate, grain size
+    and humidity still vary independently (humidity follows plate x size), at half the
+    runs and the cheaper shape; the affordable design of the funnel check in CI."""
+    d = standard_design()
+    return d[d["balls_per_clump"] == BALLS_PER_CLUMP[0]].reset_index(drop=True)
 
 
 def standard_model(setup: dict, *, seeds=(1, 2), friction_start=0.5,
