@@ -70,7 +70,6 @@ CASES = {c.name: c for c in standard_cases(SETUP, seeds=SEEDS, case_seeds=CASE_S
 FRAGILE = {"rolling_resistance", "cohesion"}
 
 
-@pytest.mark.long
 @pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in FRAGILE
                                   else n for n in CASES])
 def test_hidden_effect_is_diagnosed(dem_predict, name):

@@ -48,7 +48,6 @@ def dem_predict(tmp_path_factory):
     return DemPredictor(store=str(store), workers=2, progress=False)
 
 
-@pytest.mark.long
 def test_funnel_no_hidden_effect_needs_none(dem_predict):
     cases = {c.name: c for c in standard_cases(FUNNEL_SETUP, seeds=SEEDS, **STANDARD_TRUTH)}
     model = standard_model(FUNNEL_SETUP, seeds=SEEDS, **STANDARD_MODEL)
