@@ -26,6 +26,14 @@ from dem.contact_laws import {law} as normal_law
 {prange_line}
 
 
+@njit(cache={cache})
+def _record_peak(status, chunk_peak):
+    # the largest overlap seen into status[6], as a loop: an array's .max() compiles
+    # numba's generic reduction (about 1 s of a cold start)
+    for c in range(chunk_peak.shape[0]):
+        status[6] = max(status[6], chunk_peak[c])
+
+
 @njit(cache={cache}, parallel={parallel}, error_model="numpy")
 def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
               x, y, vx, vy, w, th, r, rchk, inv_m, inv_I, mb, mat, clump, m_el, I_el,
@@ -220,8 +228,7 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
                 status[2] = chunk_bad[c, 1]
                 status[3] = chunk_bad[c, 2]
                 status[4] = chunk_bad[c, 3]
-                for cc in range(C):
-                    status[6] = max(status[6], chunk_peak[cc])
+                _record_peak(status, chunk_peak)
                 return pi, pj, ph, qi, qw, qh, done, rebuilds
         # ---- per-ball effects (composed at build time)
 {body_effects}
@@ -245,18 +252,14 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
         if dmaxc == np.inf:
             status[0] = 3.0
             status[1] = step
-            for cc in range(C):
-                status[6] = max(status[6], chunk_peak[cc])
+            _record_peak(status, chunk_peak)
             return pi, pj, ph, qi, qw, qh, done, rebuilds
         dm = math.sqrt(dmaxc)
         if dm > half_skin or dm + wmax > skin:
             need = True
     if need:
         status[5] = 1.0
-    # the largest overlap seen, as a loop: an array's .max() compiles numba's generic
-    # reduction (about 1 s of a cold start)
-    for cc in range(C):
-        status[6] = max(status[6], chunk_peak[cc])
+    _record_peak(status, chunk_peak)
     return pi, pj, ph, qi, qw, qh, done, rebuilds
 '''
 
