@@ -17,8 +17,6 @@ numbers: does a seed's pile keep its deviation when the friction changes?).
 from __future__ import annotations
 
 import argparse
-import json
-import sqlite3
 import sys
 import time
 from pathlib import Path
@@ -29,6 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from labkit.simulate.config import ReposeConfig  # noqa: E402
 from labkit.simulate.runner import run_many  # noqa: E402
+from labkit.simulate.store import RunStore  # noqa: E402
 from labkit.validation.hidden import FUNNEL_SETUP, SIEVE_RANGES, STANDARD_TRUTH  # noqa: E402
 
 
@@ -54,15 +53,13 @@ def measure(store, seeds, settle=None):
 
 
 def _stored(path):
-    con = sqlite3.connect(path)
+    """The store's runs grouped by configuration: its config, angle per seed, wall times."""
     out = {}
-    for h, s, cj, rj, w in con.execute("SELECT config_hash, seed, config_json, result_json, "
-                                       "wall_s FROM runs"):
-        c = json.loads(cj)
-        rec = out.setdefault(h, {"config": c, "angles": {}, "wall": []})
-        rec["angles"][s] = json.loads(rj).get("mean_deg")
-        rec["wall"].append(w)
-    con.close()
+    for row in RunStore(path).rows():
+        rec = out.setdefault(row["config_hash"], {"config": row["config"], "angles": {},
+                                                  "wall": []})
+        rec["angles"][row["seed"]] = row["result"].get("mean_deg")
+        rec["wall"].append(row["wall_s"])
     return out
 
 
