@@ -69,32 +69,6 @@ def _select(w, k):
 
 
 @njit(cache=True)
-def _sort_int(v, m):
-    """The first ``m`` values of an int64 array, sorted (bottom-up merge sort)."""
-    a = np.empty(m, np.int64)
-    b = np.empty(m, np.int64)
-    for i in range(m):
-        a[i] = v[i]
-    width = 1
-    while width < m:
-        for lo in range(0, m, 2 * width):
-            mid = min(lo + width, m)
-            hi = min(lo + 2 * width, m)
-            i = lo
-            j = mid
-            for k in range(lo, hi):
-                if i < mid and (j >= hi or a[i] <= a[j]):
-                    b[k] = a[i]
-                    i += 1
-                else:
-                    b[k] = a[j]
-                    j += 1
-        a, b = b, a
-        width *= 2
-    return a
-
-
-@njit(cache=True)
 def _extent(a):
     """(min, max) of a non-empty float array."""
     lo = a[0]
@@ -331,12 +305,17 @@ def build_wall_pairs(x, y, r, wax, way, wbx, wby, wact, skin, old_i, old_w, old_
                         keys = _grow(keys, m, 2 * m)
                     keys[m] = i * nw + w
                     m += 1
-    keys = _sort_int(keys, m)
+    # keys were found wall by wall, so a stable counting sort by ball puts them in key
+    # order i * nw + w
     qi = np.empty(m, np.int64)
     qw = np.empty(m, np.int64)
     for k in range(m):
         qi[k] = keys[k] // nw
-        qw[k] = keys[k] % nw
+    _, by_ball = _buckets(qi, m, n)
+    for k in range(m):
+        q = keys[by_ball[k]]
+        qi[k] = q // nw
+        qw[k] = q % nw
     qh = np.zeros((m, nh))
     a = 0
     nold = old_i.shape[0]

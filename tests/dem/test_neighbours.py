@@ -57,9 +57,9 @@ def test_history_follows_its_pair():
 
 
 def test_list_builder_helpers_match_numpy():
-    # the builders' own median and sort (they replace numpy's inside the kernels to cut
-    # the cold compile) give numpy's results, ties included
-    from dem.neighbours import _median, _sort_int
+    # the builders' own median and counting sort (they replace numpy's inside the kernels
+    # to cut the cold compile) give numpy's results, ties included
+    from dem.neighbours import _buckets, _median
 
     g = np.random.default_rng(0)
     for n in (1, 2, 3, 4, 5, 10, 101, 1000):
@@ -67,7 +67,9 @@ def test_list_builder_helpers_match_numpy():
         a[::3] = a[0]  # ties
         assert _median(a) == np.median(a)
         v = g.integers(0, 50, n)
-        assert np.array_equal(_sort_int(v, n), np.sort(v))
+        start, order = _buckets(v, n, 50)
+        assert np.array_equal(order, np.argsort(v, kind="stable"))
+        assert np.array_equal(start, np.concatenate([[0], np.cumsum(np.bincount(v, minlength=50))]))
 
 
 def _wall_pairs_brute(x, y, r, wax, way, wbx, wby, wact, skin):
