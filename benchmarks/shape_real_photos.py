@@ -128,7 +128,7 @@ COLOURLESS_SANDS = {"Grey": (150, 150, 150), "White": (215, 215, 210),
                     "Black": (70, 68, 66)}
 
 
-def grey_piles(n, first_seed=500, sand="Grey"):
+def colourless_piles(n, first_seed=500, sand="Grey"):
     """A colourless sand (:data:`COLOURLESS_SANDS`) on the pile renderer's cluttered wall:
     how many of ``n`` photos are measured, and each one's largest flank error (deg)."""
     import labkit.repose.synth as rsynth
@@ -192,7 +192,7 @@ def main():
                   f"{np.abs(eS).max():.4f} | {t_meas / max(n_meas, 1) * 1000:.0f} ms/grain"
                   f" | photos with a warning {warn}/{args.photos}")
     for sand in (args.pile_sands.split(",") if args.piles else ()):
-        errs, fails = grey_piles(args.piles, args.pile_seed, sand)
+        errs, fails = colourless_piles(args.piles, args.pile_seed, sand)
         print(f"{sand.lower()} sand piles on a cluttered wall (seeds {args.pile_seed}-"
               f"{args.pile_seed + args.piles - 1}): {len(errs)} of {args.piles} measured, "
               f"largest flank error {max(errs, default=float('nan')):.2f} deg, mean "
