@@ -21,6 +21,10 @@ from dem.snapshot import Snapshot
 
 _BETA = {"sphere": 0.4, "disk": 0.5}
 _NP = 5  # pair-table columns: kcoef, scoef, mu, damping factor D, tangential damping fraction
+#: An automatic skin stays within these multiples of the median ball radius, and is
+#: re-chosen every this many steps (or four rebuilds, if sooner).
+AUTO_SKIN_RANGE = (0.05, 2.0)
+AUTO_SKIN_WINDOW = 3000
 _CORE_HIST = 2  # history slots of the core: shear force, last normal force
 
 
@@ -55,8 +59,10 @@ class Simulation:
         Factor on the critical time step (default 0.1).
     inertia : {"sphere", "disk"}
         Mass and moment of inertia of spheres (PFC default) or of unit-thickness disks.
-    skin : float or None
-        Verlet skin, m (default 0.2 * smallest radius).
+    skin : float, "auto" or None
+        Verlet skin, m (default 0.2 * smallest radius); "auto" starts at half the median
+        radius and re-chooses it as the run goes from its rebuild rate and listed pairs
+        (:mod:`dem.skin`; the result is the same whatever the skin).
     threads : int
         Number of fixed force chunks (1 = serial kernel; 2 = two-thread kernel).
     seed : int
@@ -91,6 +97,9 @@ class Simulation:
             raise DEMInputError("dt: expected a positive time step in s or None")
         if int(threads) < 1:
             raise DEMInputError("threads: expected >= 1")
+        if not (skin is None or skin == "auto" or (isinstance(skin, (int, float)) and skin > 0)):
+            raise DEMInputError(f"skin: expected a positive length in m, 'auto' or None, "
+                                f"got {skin!r}")
         if int(threads) > 1:
             # OpenMP threads that spin at barriers starve each other on a busy machine (35x
             # slower measured at load 12 on 2 cores); sleeping waits cost little when idle.
@@ -601,6 +610,11 @@ class Simulation:
             self.dt = self.dt_safety * self.critical_time_step()
         if self.skin is None:
             self._skin = 0.2 * float(self._b["r"].min())
+        elif self.skin == "auto":
+            r_med = float(np.median(self._b["r"]))
+            self._skin_range = (AUTO_SKIN_RANGE[0] * r_med, AUTO_SKIN_RANGE[1] * r_med)
+            self._skin = 0.5 * r_med
+            self._skin_window = [0, 0]
         else:
             self._skin = float(self.skin)
         self._dirty = False
@@ -654,6 +668,8 @@ class Simulation:
                 nb = check_every if total is None else min(check_every, total - done)
                 k = self._call(nb)
                 done += k
+                if self.skin == "auto":
+                    self._adapt_skin(k)
                 if bar is not None:
                     bar.update(k)
                     rate = done / max(_time.perf_counter() - t0, 1e-9)
@@ -684,6 +700,26 @@ class Simulation:
         self._stats["rebuilds"] += 1
         self._force_rebuild = False
 
+    def _adapt_skin(self, steps):
+        """Re-choose an automatic skin from the last few thousand steps (:mod:`dem.skin`)."""
+        from dem.skin import skin_factor, touching_pairs
+
+        win = self._skin_window
+        win[0] += steps
+        win[1] += self._last_rebuilds
+        if win[0] < AUTO_SKIN_WINDOW and win[1] < 4:
+            return
+        b = self._b
+        pi, pj = self._lists[0], self._lists[1]
+        touching = touching_pairs(b["x"], b["y"], b["r"], pi, pj)
+        f = skin_factor(win[0], win[1], self.n_balls, len(pi), touching)
+        self._skin_window = [0, 0]
+        new = min(max(self._skin * f, self._skin_range[0]), self._skin_range[1])
+        if abs(new / self._skin - 1.0) > 0.1:
+            # the lists were built for the old skin: a wider one must not be trusted with them
+            self._skin = new
+            self._force_rebuild = True
+
     def _effects_conservative(self):
         return all(e.dissipative for e in self._effects)
 
@@ -707,7 +743,8 @@ class Simulation:
             *self._eff_params)
         self._lists = list(out[:6])
         done = int(out[6])
-        self._stats["rebuilds"] += int(out[7])
+        self._last_rebuilds = int(out[7])
+        self._stats["rebuilds"] += self._last_rebuilds
         self.step += done
         self.time += done * self.dt
         self._force_rebuild = bool(status[5] != 0.0)

@@ -89,10 +89,9 @@ class ContactSpec:
 
         if skin is None:
             # the engine's default (0.2 x smallest radius) rebuilds the neighbour list almost
-            # every step while grains fall. In a 2,000-clump paper pour, 0.4 x median radius
-            # rebuilt every 13 steps once the stream ran (1,230 steps/s), 1.0 x every 33
-            # (1,750 steps/s) at three times the listed pairs; 0.7 x sits between
-            skin = 0.7 * float(np.median(radius))
+            # every step while grains fall, and no fixed multiple of the radius serves a
+            # 200 mm stream, a 20 mm one and a resting heap alike (dem.skin)
+            skin = "auto"
         return dem.Simulation(contact=self.law, gravity=(0.0, -9.81), dt=self.dt,
                               local_damping=self.local_damping, inertia=inertia,
                               threads=threads, seed=seed,
