@@ -69,7 +69,7 @@ def parts(path: str) -> dict:
                 b["yref"], c["cx"].copy(), c["cy"].copy(), c["cvx"].copy(), c["cvy"].copy(),
                 c["cw"].copy(), c["cth"].copy(), c["ccs"].copy(), c["csn"].copy(),
                 c["c_inv_m"], c["c_inv_I"], c["c_start"], c["c_count"], c["c_members"],
-                b["dx0"], b["dy0"], 0.0, 0.0, sim.local_damping, 0.0)
+                b["dx0"], b["dy0"], 0.0, 0.0, sim.local_damping, 0.0, 0, sim.n_clumps)
         out["clumps_us"] = 1e6 * best_time(integrate_clumps, *args)
     fargs = (sim._fx.copy(), sim._fy.copy(), sim._mz.copy(), b["x"].copy(), b["y"].copy(),
              b["vx"].copy(), b["vy"].copy(), b["w"].copy(), b["th"].copy(), b["inv_m"],

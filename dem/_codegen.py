@@ -18,7 +18,7 @@ _TEMPLATE = '''\
 import math
 import numpy as np
 from numba import njit, prange
-from dem.neighbours import build_pairs, build_wall_pairs, segment_point
+from dem.neighbours import build_pairs, build_wall_pairs, pair_chunks, segment_point
 from dem.integration import integrate_clumps, integrate_free, move_walls
 from dem.contact_laws import {law} as normal_law
 {imports}
@@ -42,7 +42,7 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
               c_members,
               dx0, dy0,
               wax, way, wbx, wby, wvx, wvy, wmat, wprev, wnext, wact, wdisp, wf,
-              P, pi, pj, ph, qi, qw, qh, force_rebuild, status{eff_args}):
+              P, pi, pj, ph, qi, qw, qh, pbounds, force_rebuild, status{eff_args}):
     n = x.shape[0]
     nc = cx.shape[0]
     nw = wax.shape[0]
@@ -50,6 +50,7 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
     nh = ph.shape[1]
     half_skin = 0.5 * skin
     chunk_max = np.zeros(C)
+    chunk_maxc = np.zeros(C)
     chunk_bad = np.zeros((C, 4))
     chunk_peak = np.zeros(C)
     rebuilds = 0
@@ -60,6 +61,7 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
         if need:
             pi, pj, ph = build_pairs(x, y, r, clump, skin, pi, pj, ph)
             qi, qw, qh = build_wall_pairs(x, y, r, wax, way, wbx, wby, wact, skin, qi, qw, qh)
+            pair_chunks(ph, C, pbounds)
             for i in range(n):
                 xref[i] = x[i]
                 yref[i] = y[i]
@@ -69,18 +71,15 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
             need = False
         npair = pi.shape[0]
         nwp = qi.shape[0]
-        # ---- forces: fixed chunks, each with its own buffer (deterministic for fixed C)
+        # ---- forces: fixed chunks, each with its own buffer (deterministic for fixed C);
+        # the buffers come in zeroed: the law of motion clears what it reads
         for c in prange(C):
             chunk_bad[c, 0] = 0.0
-            for i in range(n):
-                fx[c, i] = 0.0
-                fy[c, i] = 0.0
-                mz[c, i] = 0.0
             for k in range(nw):
                 wf[c, k, 0] = 0.0
                 wf[c, k, 1] = 0.0
-            lo = (npair * c) // C
-            hi = (npair * (c + 1)) // C
+            lo = pbounds[c]
+            hi = pbounds[c + 1]
             for k in range(lo, hi):
                 i = pi[k]
                 j = pj[k]
@@ -239,9 +238,16 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
                                           (n * c) // C, (n * (c + 1)) // C)
         dmaxc = 0.0
         if nc > 0:
-            dmaxc = integrate_clumps(fx, fy, mz, x, y, vx, vy, w, th, xref, yref, cx, cy,
-                                     cvx, cvy, cw, cth, ccs, csn, c_inv_m, c_inv_I, c_start,
-                                     c_count, c_members, dx0, dy0, gx, gy, alpha, dt)
+            # a clump's members are its own: chunks of clumps run side by side
+            for c in prange(C):
+                chunk_maxc[c] = integrate_clumps(fx, fy, mz, x, y, vx, vy, w, th, xref, yref,
+                                                 cx, cy, cvx, cvy, cw, cth, ccs, csn, c_inv_m,
+                                                 c_inv_I, c_start, c_count, c_members, dx0,
+                                                 dy0, gx, gy, alpha, dt, (nc * c) // C,
+                                                 (nc * (c + 1)) // C)
+            for c in range(C):
+                if chunk_maxc[c] > dmaxc:
+                    dmaxc = chunk_maxc[c]
         wmax = 0.0
         if nw > 0:
             wmax = move_walls(wax, way, wbx, wby, wvx, wvy, wact, wdisp, dt)

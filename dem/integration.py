@@ -18,7 +18,12 @@ from dem.contact_laws import sign
 @njit(cache=True)
 def integrate_free(fx, fy, mz, x, y, vx, vy, w, th, inv_m, inv_I, clump, xref, yref,
                    gx, gy, alpha, dt, lo, hi):
-    """Sum the chunk buffers of balls lo..hi-1, advance the free ones, keep member sums."""
+    """Sum the chunk buffers of balls lo..hi-1, advance the free ones, keep member sums.
+
+    The buffers are left zeroed for the next step's forces (a clump member's sum, kept in
+    ``fx[0]`` etc., is cleared by :func:`integrate_clumps`): one pass over them instead of a
+    pass to clear and one to read.
+    """
     C = fx.shape[0]
     dmax = 0.0
     for i in range(lo, hi):
@@ -31,11 +36,17 @@ def integrate_free(fx, fy, mz, x, y, vx, vy, w, th, inv_m, inv_I, clump, xref, y
             fxi += fx[b, i]
             fyi += fy[b, i]
             mzi += mz[b, i]
+            fx[b, i] = 0.0
+            fy[b, i] = 0.0
+            mz[b, i] = 0.0
         if clump[i] >= 0:
             fx[0, i] = fxi
             fy[0, i] = fyi
             mz[0, i] = mzi
             continue
+        fx[0, i] = 0.0
+        fy[0, i] = 0.0
+        mz[0, i] = 0.0
         if alpha > 0.0:
             fgx = fxi + gx / inv_m[i]
             fgy = fyi + gy / inv_m[i]
@@ -87,8 +98,9 @@ def rotate(c0, s0, dth):
 @njit(cache=True)
 def integrate_clumps(fx, fy, mz, x, y, vx, vy, w, th, xref, yref, cx, cy, cvx, cvy, cw, cth,
                      ccs, csn, c_inv_m, c_inv_I, c_start, c_count, c_members, dx0, dy0, gx, gy,
-                     alpha, dt):
-    """Advance rigid clumps from their members' summed forces (in ``fx[0]`` etc.).
+                     alpha, dt, lo, hi):
+    """Advance rigid clumps lo..hi-1 from their members' summed forces (in ``fx[0]`` etc.,
+    cleared once read).
 
     ``ccs``/``csn`` hold cos and sin of each clump's angle ``cth``, advanced by
     :func:`rotate`; the members are placed from them.
@@ -99,7 +111,7 @@ def integrate_clumps(fx, fy, mz, x, y, vx, vy, w, th, xref, yref, cx, cy, cvx, c
     fx0 = fx[0]
     fy0 = fy[0]
     mz0 = mz[0]
-    for k in range(cx.shape[0]):
+    for k in range(lo, hi):
         s = c_start[k]
         e = s + c_count[k]
         cxk = cx[k]
@@ -114,6 +126,9 @@ def integrate_clumps(fx, fy, mz, x, y, vx, vy, w, th, xref, yref, cx, cy, cvx, c
             fxc += fxi
             fyc += fyi
             mzc += mz0[i] + (x[i] - cxk) * fyi - (y[i] - cyk) * fxi
+            fx0[i] = 0.0
+            fy0[i] = 0.0
+            mz0[i] = 0.0
         im = c_inv_m[k]
         if alpha > 0.0:
             fgx = fxc + gx / im
@@ -135,7 +150,7 @@ def integrate_clumps(fx, fy, mz, x, y, vx, vy, w, th, xref, yref, cx, cy, cvx, c
         csn[k] = sn_
     dmaxc = 0.0
     nan = False
-    for k in range(cx.shape[0]):
+    for k in range(lo, hi):
         s = c_start[k]
         e = s + c_count[k]
         cs_ = ccs[k]

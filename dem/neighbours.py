@@ -236,6 +236,41 @@ def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
     return pi, pj, ph
 
 
+#: A touching pair costs the step kernel about five times a listed pair apart (30 against
+#: 6 ns, benchmarks/README.md "The funnel pour's time").
+TOUCHING_WEIGHT = 5.0
+
+
+@njit(cache=True)
+def pair_chunks(ph, C, out):
+    """Split the pair list into ``C`` chunks of about equal force-loop cost, in ``out``
+    (C + 1 boundaries).
+
+    A pair that touched at the last step (its last normal force ``ph[k, 1]`` is not zero)
+    weighs :data:`TOUCHING_WEIGHT`, one apart 1. Equal counts of pairs left one thread
+    with most of the contacts: in a funnel pour the grains of the heap and the hopper, all
+    touching, sit at one end of the ball numbering (two threads ran a paper pour at 0.9x
+    of one). Computed at each list build only, from the state then, so a run's chunks (and
+    its sums) do not depend on how it is cut into calls.
+    """
+    m = ph.shape[0]
+    out[0] = 0
+    for c in range(1, C + 1):
+        out[c] = m
+    if C == 1 or m == 0:
+        return
+    total = 0.0
+    for k in range(m):
+        total += TOUCHING_WEIGHT if ph[k, 1] != 0.0 else 1.0
+    acc = 0.0
+    c = 1
+    for k in range(m):
+        acc += TOUCHING_WEIGHT if ph[k, 1] != 0.0 else 1.0
+        while c < C and acc >= total * c / C:
+            out[c] = k + 1
+            c += 1
+
+
 @njit(cache=True)
 def segment_point(px, py, ax, ay, bx, by):
     """Parameter t of the projection of p on segment a-b (unclamped) and |b-a|^2."""

@@ -101,10 +101,17 @@ class Simulation:
             raise DEMInputError(f"skin: expected a positive length in m, 'auto' or None, "
                                 f"got {skin!r}")
         if int(threads) > 1:
-            # OpenMP threads that spin at barriers starve each other on a busy machine (35x
-            # slower measured at load 12 on 2 cores); sleeping waits cost little when idle.
-            # Only effective before the first parallel kernel runs in this process.
-            os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+            # A step has two parallel regions tens of microseconds apart. Threads that sleep
+            # at once between them (OMP_WAIT_POLICY=PASSIVE) paid a wake-up each time: two
+            # threads ran 0.86-0.90x of one at 2,000-8,000 disks; spinning for a bounded
+            # while gave 1.31-1.48x (idle, 2,000-32,000 disks, benchmarks/README.md), and
+            # under load no worse than sleeping (0.51x against 0.44x at load 6 on 2 cores),
+            # where spinning without bound (ACTIVE) gave 0.35x. GNU and LLVM/Intel OpenMP
+            # read different variables; a user's own settings win. Only effective before
+            # the first parallel kernel runs in this process.
+            if "OMP_WAIT_POLICY" not in os.environ:
+                os.environ.setdefault("GOMP_SPINCOUNT", "100000")
+                os.environ.setdefault("KMP_BLOCKTIME", "1")
         self.contact = contact
         self.gravity = (float(gravity[0]), float(gravity[1]))
         self.local_damping = float(local_damping)
@@ -606,6 +613,10 @@ class Simulation:
         self._fy = np.zeros((C, n))
         self._mz = np.zeros((C, n))
         self._wf = np.zeros((C, self.n_walls, 2))
+        from dem.neighbours import pair_chunks
+
+        self._pbounds = np.zeros(C + 1, np.int64)
+        pair_chunks(self._lists[2], C, self._pbounds)
         if self._dt_user is None:
             self.dt = self.dt_safety * self.critical_time_step()
         if self.skin is None:
@@ -613,8 +624,12 @@ class Simulation:
         elif self.skin == "auto":
             r_med = float(np.median(self._b["r"]))
             self._skin_range = (AUTO_SKIN_RANGE[0] * r_med, AUTO_SKIN_RANGE[1] * r_med)
-            self._skin = 0.5 * r_med
-            self._skin_window = [0, 0]
+            # a wall removed or balls added keep the skin the run has found
+            old = getattr(self, "_skin", None)
+            self._skin = 0.5 * r_med if old is None else min(max(old, self._skin_range[0]),
+                                                             self._skin_range[1])
+            if getattr(self, "_skin_window", None) is None:
+                self._skin_window = [0, 0]
         else:
             self._skin = float(self.skin)
         self._dirty = False
@@ -685,12 +700,13 @@ class Simulation:
 
     def _rebuild_lists(self):
         """Build the neighbour lists now, exactly as the kernel does at a rebuild."""
-        from dem.neighbours import build_pairs, build_wall_pairs
+        from dem.neighbours import build_pairs, build_wall_pairs, pair_chunks
 
         b, w = self._b, self._w
         L = self._lists
         L[0], L[1], L[2] = build_pairs(b["x"], b["y"], b["r"], b["clump"], self._skin,
                                        L[0], L[1], L[2])
+        pair_chunks(L[2], self.threads, self._pbounds)
         L[3], L[4], L[5] = build_wall_pairs(b["x"], b["y"], b["r"], w["wax"], w["way"],
                                             w["wbx"], w["wby"], w["wact"], self._skin,
                                             L[3], L[4], L[5])
@@ -739,7 +755,8 @@ class Simulation:
             c["c_inv_I"], c["c_start"], c["c_count"], c["c_members"], b["dx0"], b["dy0"],
             w["wax"], w["way"], w["wbx"], w["wby"], w["wvx"], w["wvy"], w["wmat"], w["wprev"],
             w["wnext"], w["wact"], w["wdisp"], self._wf,
-            self._P, L[0], L[1], L[2], L[3], L[4], L[5], self._force_rebuild, status,
+            self._P, L[0], L[1], L[2], L[3], L[4], L[5], self._pbounds, self._force_rebuild,
+            status,
             *self._eff_params)
         self._lists = list(out[:6])
         done = int(out[6])
@@ -750,6 +767,9 @@ class Simulation:
         self._force_rebuild = bool(status[5] != 0.0)
         self._stats["peak_overlap"] = max(self._stats["peak_overlap"], float(status[6]))
         if status[0] != 0.0:
+            # the step stopped before its law of motion cleared the force buffers
+            for buf in (self._fx, self._fy, self._mz):
+                buf[:] = 0.0
             self._raise(status)
         return done
 
@@ -970,6 +990,8 @@ class Simulation:
             "coef": [[a, b, kc, sc] for (a, b), (kc, sc) in self._coef.items()],
             "effects": [e.to_dict() for e in self._effects],
             "force_rebuild": self._force_rebuild, "nh": self._nh,
+            "skin_now": getattr(self, "_skin", None) if self.skin == "auto" else None,
+            "skin_window": list(getattr(self, "_skin_window", [0, 0])),
             "rebuilds": self._stats["rebuilds"],
             "peak_overlap": self._stats["peak_overlap"],
         }
@@ -982,6 +1004,8 @@ class Simulation:
                 arrays[prefix + k] = v
         for k, v in enumerate(self._lists):
             arrays[f"list{k}"] = v
+        if getattr(self, "_pbounds", None) is not None:
+            arrays["pbounds"] = self._pbounds
         arrays["config"] = np.frombuffer(json.dumps(self._config()).encode(), dtype=np.uint8)
         tmp = str(path) + ".tmp.npz"
         np.savez(tmp, **arrays)
@@ -1012,6 +1036,7 @@ class Simulation:
                     else:
                         d[k] = z[prefix + k].copy()
             sim._lists = [z[f"list{k}"].copy() for k in range(6)]
+            pbounds = z["pbounds"].copy() if "pbounds" in z else None
         sim._nh = cfg["nh"]
         sim.step = cfg["step"]
         sim.time = cfg["time"]
@@ -1021,6 +1046,13 @@ class Simulation:
         sim._stats["peak_overlap"] = float(cfg.get("peak_overlap", 0.0))
         sim._build()
         sim.dt = cfg["dt"]
+        # the force chunks and an automatic skin as they were, so a resumed run with
+        # several threads sums its forces as the uninterrupted one
+        if pbounds is not None and pbounds.shape == sim._pbounds.shape:
+            sim._pbounds[:] = pbounds
+        if cfg.get("skin_now") is not None and sim.skin == "auto":
+            sim._skin = cfg["skin_now"]
+            sim._skin_window = list(cfg["skin_window"])
         return sim
 
 

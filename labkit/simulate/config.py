@@ -38,7 +38,9 @@ Presets
     (``benchmarks/funnel_standard.py``, ``benchmarks/README.md``, 2026-12-17 evening, two
     runs at a time): uniform, the five sands at friction 0.2 / 0.6 / 1.0, seed sd 0.7-1.8
     deg, 6-14 seeds, 25-105 s a configuration (58 s on average); well graded about 36 s a
-    run.
+    run. With the automatic neighbour skin (2026-12-18, LAMMPS at 1.11e7 disk-steps/s on
+    the machine that hour against 6.8e6 that evening): Sile uniform 0.5 in 34 s (8 seeds),
+    Meric uniform 0.6 in 51 s (12), Meric well graded 0.5 in 119 s (8 seeds, 28.6 s a run).
     Scalings against the lab, each measured there: the grain count (the angle still grows
     with the heap: Sile uniform at friction 0.5 settled to 1e-3 stood at 23.8 deg with 150
     grains, 35.5 with 500, 40.9 with 1,000), the drop height (20 mm, or 1.5 pile heights;

@@ -10,10 +10,10 @@ from dem.errors import DEMInputError
 from dem.skin import BUILD_COST_PER_BALL, MAX_STEP, skin_factor, touching_pairs
 
 
-def _box(skin, n=60, seed=3):
+def _box(skin, n=60, seed=3, threads=1):
     """Balls and two-ball clumps dropped into a box: a stream, impacts, then a resting bed."""
     sim = dem.Simulation(contact="hertz", gravity=(0.0, -9.81), seed=seed, skin=skin,
-                         tangential_damping=1.0)
+                         tangential_damping=1.0, threads=threads)
     m = sim.add_material("sand", density=2650.0, youngs_modulus=1e7, poisson=0.3)
     sim.set_pair(m, m, friction=0.5, restitution=0.4)
     rng = np.random.default_rng(seed)
@@ -85,3 +85,31 @@ def test_automatic_skin_survives_a_checkpoint(tmp_path):
     c = dem.Simulation.load_checkpoint(p)
     c.run(steps=7000)
     assert np.array_equal(_state(a), _state(c))
+
+
+def test_two_threads_do_not_depend_on_how_the_run_is_cut(tmp_path):
+    # force chunks and the automatic skin change only at list builds, from the state then
+    a = _box("auto", threads=2)
+    b = _box("auto", threads=2)
+    a.run(steps=12000)
+    b.run(steps=5000, check_every=700)
+    p = tmp_path / "state.npz"
+    b.save_checkpoint(p)
+    c = dem.Simulation.load_checkpoint(p)
+    c.run(steps=7000, check_every=900)
+    assert np.array_equal(_state(a), _state(c))
+
+
+def test_pair_chunks_weigh_touching_pairs():
+    from dem.neighbours import TOUCHING_WEIGHT, pair_chunks
+
+    # 10 pairs: the first 4 touching (last normal force set), 6 apart
+    ph = np.zeros((10, 2))
+    ph[:4, 1] = 1e-3
+    out = np.zeros(3, np.int64)
+    pair_chunks(ph, 2, out)
+    # total weight 4 * 5 + 6 = 26: the first chunk ends once 13 is reached, after 3 pairs
+    assert TOUCHING_WEIGHT == 5.0
+    assert out.tolist() == [0, 3, 10]
+    pair_chunks(ph, 1, out[:2])
+    assert out[:2].tolist() == [0, 10]
