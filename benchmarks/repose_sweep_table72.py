@@ -119,7 +119,41 @@ def full(args):
     print(f"{len(runs)} runs in {wall / 60:.1f} min on {args.workers} workers; "
           f"{doc['steps_per_s_mean']:.0f} steps/s, {doc['simulated_s_mean']:.2f} s simulated, "
           f"settle {doc['settle_s_mean']:.2f} s per run")
+    doc["against_pfc2d"] = against_pfc2d(runs)
     return doc
+
+
+def against_pfc2d(runs) -> dict:
+    """Our angle beside PFC2D's (thesis Table 7.2) per sand and friction, and each one's
+    slope dtheta/dmu (least squares over the frictions run), printed as a table."""
+    from labkit.simulate.sweep import pfc2d_reference
+
+    ref = pfc2d_reference().query("grading == 'uniform'")
+    out, diffs = {}, []
+    print("| sand | " + " | ".join(f"mu {m}" for m in FRICTIONS)
+          + " | dtheta/dmu ours | PFC2D |")
+    print("|---|" + "---|" * (len(FRICTIONS) + 2))
+    for sand in SANDS:
+        ours = {round(r.config.friction, 3): r.mean_deg for r in runs if r.config.sand == sand}
+        pfc = {round(float(f), 3): float(a) for f, a in
+               ref.query("sand == @sand")[["friction", "repose_deg"]].itertuples(index=False)}
+        mus = [m for m in FRICTIONS if m in ours and np.isfinite(ours[m])]
+        slope = (float(np.polyfit(mus, [ours[m] for m in mus], 1)[0]) if len(mus) > 1
+                 else float("nan"))
+        pm = [m for m in FRICTIONS if m in pfc]
+        pslope = float(np.polyfit(pm, [pfc[m] for m in pm], 1)[0]) if len(pm) > 1 else \
+            float("nan")
+        cells = [f"{ours.get(m, float('nan')):.1f} ({pfc.get(m, float('nan')):.1f})"
+                 for m in FRICTIONS]
+        print(f"| {sand} | " + " | ".join(cells) + f" | {slope:+.1f} | {pslope:+.1f} |")
+        diffs += [ours[m] - pfc[m] for m in mus if m in pfc]
+        out[sand] = {"ours_deg": ours, "pfc2d_deg": pfc, "slope_deg_per_unit": slope,
+                     "pfc2d_slope_deg_per_unit": pslope}
+    d = np.array(diffs)
+    print(f"ours - PFC2D over {d.size} points: mean {d.mean():+.2f} deg, mean |diff| "
+          f"{np.abs(d).mean():.2f} deg (one seed a point; angle deg, PFC2D in brackets)")
+    out["mean_diff_deg"] = float(d.mean()) if d.size else None
+    return out
 
 
 def main(argv=None):

@@ -212,7 +212,10 @@ class ClumpPacker:
         # Candidates: every medial-axis disk (the maximal inscribed disks) plus a lattice of
         # off-axis ones, which fill the slivers the maximal disks leave along flat sides.
         ok = dist >= self.min_radius
-        cand_mask = medial_axis(mask) & ok
+        # medial_axis breaks ties between equally thin pixels in a random order, drawn from
+        # an unseeded generator unless given one: the same outline gave other clumps from
+        # run to run (the sample study's friction-only RMSE 13.1, 15.0 and 16.2 deg)
+        cand_mask = medial_axis(mask, rng=0) & ok
         stride = max(1, int(np.sqrt(np.count_nonzero(ok) / MAX_CANDIDATES)) + 1)
         lattice = np.zeros_like(mask)
         lattice[::stride, ::stride] = True

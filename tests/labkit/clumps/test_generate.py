@@ -97,3 +97,25 @@ def test_bad_requests():
     t = np.linspace(0, 2 * np.pi, 80, endpoint=False)
     with pytest.raises(InputError, match="self-intersecting"):
         generate_clump(np.c_[np.sin(t), np.sin(t) * np.cos(t)], n_balls=2)
+
+
+def test_same_outline_gives_the_same_clump():
+    # skimage's medial_axis breaks ties between equally thin pixels in a random order; a
+    # rounded hexagon has such ties: tie orders drawn with seeds 1-5 gave 2 different clumps
+    from unittest import mock
+
+    import skimage.morphology
+
+    hexagon = rounded_ngon(6, 1.0, 0.15).outline
+    orig = skimage.morphology.medial_axis
+    seen = []
+
+    def spy(image, **kw):
+        seen.append(kw.get("rng"))
+        return orig(image, **kw)
+
+    with mock.patch("skimage.morphology.medial_axis", spy):
+        a = generate_clump(hexagon, n_balls=4)
+        b = generate_clump(hexagon, n_balls=4)
+    assert seen and all(r is not None for r in seen)
+    assert np.array_equal(a.disks, b.disks)
