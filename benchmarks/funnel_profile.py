@@ -11,7 +11,7 @@ without rebuilds), so the per-step cost splits into its parts.
 Run::
 
     taskset -c 0 python benchmarks/funnel_profile.py [--config Sile/uniform/0.5]
-        [--preset standard] [--seed 0] [--parts] [--marks 30000 60000 100000]
+        [--preset standard] [--seed 0] [--parts] [--marks 30000 60000 100000] [--threads 2]
 """
 
 from __future__ import annotations
@@ -89,6 +89,7 @@ def main(argv=None):
     ap.add_argument("--preset", default="standard")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--parts", action="store_true", help="also time the kernel's parts")
+    ap.add_argument("--threads", type=int, default=1, help="threads of the one run")
     ap.add_argument("--marks", type=int, nargs="+", default=[30000, 60000, 100000],
                     help="steps at which --parts saves the state")
     args = ap.parse_args(argv)
@@ -118,10 +119,11 @@ def main(argv=None):
 
     S.Simulation._call = timed_call
     t0 = time.perf_counter()
-    run = run_repose(cfg, seed=args.seed, keep_arrays=False)
+    run = run_repose(cfg, seed=args.seed, keep_arrays=False, threads=args.threads)
     wall = time.perf_counter() - t0
     S.Simulation._call = call
-    print(f"load average {os.getloadavg()[0]:.2f}; {args.preset} {args.config} seed {args.seed}")
+    print(f"load average {os.getloadavg()[0]:.2f}; {args.preset} {args.config} seed {args.seed}, "
+          f"{args.threads} thread(s)")
     every = tally["steps"] / max(tally["rebuilds"], 1)
     print(f"angle {run.mean_deg:.2f} deg; wall {wall:.2f} s; kernel {tally['kernel_s']:.2f} s "
           f"({100 * tally['kernel_s'] / wall:.0f} %); {tally['steps']:,} steps; "
