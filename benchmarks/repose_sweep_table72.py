@@ -126,7 +126,16 @@ def full(args):
 def against_pfc2d(runs) -> dict:
     """Our angle beside PFC2D's (thesis Table 7.2) per sand and friction, and each one's
     slope dtheta/dmu (least squares over the frictions run), printed as a table."""
+    from funnel_standard import slope_ci
+
     from labkit.simulate.sweep import pfc2d_reference
+
+    def slope(points):
+        """Least-squares slope (equal weights) and its 95 % half width, deg per unit."""
+        mus = [m for m in FRICTIONS if m in points and np.isfinite(points[m])]
+        if len(mus) < 2:
+            return float("nan"), float("nan")
+        return slope_ci(mus, [points[m] for m in mus], np.ones(len(mus)))
 
     ref = pfc2d_reference().query("grading == 'uniform'")
     out, diffs = {}, []
@@ -138,17 +147,13 @@ def against_pfc2d(runs) -> dict:
         pfc = {round(float(f), 3): float(a) for f, a in
                ref.query("sand == @sand")[["friction", "repose_deg"]].itertuples(index=False)}
         mus = [m for m in FRICTIONS if m in ours and np.isfinite(ours[m])]
-        slope = (float(np.polyfit(mus, [ours[m] for m in mus], 1)[0]) if len(mus) > 1
-                 else float("nan"))
-        pm = [m for m in FRICTIONS if m in pfc]
-        pslope = float(np.polyfit(pm, [pfc[m] for m in pm], 1)[0]) if len(pm) > 1 else \
-            float("nan")
+        (b, half), (pb, _) = slope(ours), slope(pfc)
         cells = [f"{ours.get(m, float('nan')):.1f} ({pfc.get(m, float('nan')):.1f})"
                  for m in FRICTIONS]
-        print(f"| {sand} | " + " | ".join(cells) + f" | {slope:+.1f} | {pslope:+.1f} |")
+        print(f"| {sand} | " + " | ".join(cells) + f" | {b:+.1f} | {pb:+.1f} |")
         diffs += [ours[m] - pfc[m] for m in mus if m in pfc]
-        out[sand] = {"ours_deg": ours, "pfc2d_deg": pfc, "slope_deg_per_unit": slope,
-                     "pfc2d_slope_deg_per_unit": pslope}
+        out[sand] = {"ours_deg": ours, "pfc2d_deg": pfc, "slope_deg_per_unit": b,
+                     "slope_ci95_half_width": half, "pfc2d_slope_deg_per_unit": pb}
     d = np.array(diffs)
     print(f"ours - PFC2D over {d.size} points: mean {d.mean():+.2f} deg, mean |diff| "
           f"{np.abs(d).mean():.2f} deg (one seed a point; angle deg, PFC2D in brackets)")
