@@ -626,8 +626,7 @@ class Simulation:
             self._skin_range = (AUTO_SKIN_RANGE[0] * r_med, AUTO_SKIN_RANGE[1] * r_med)
             # a wall removed or balls added keep the skin the run has found
             old = getattr(self, "_skin", None)
-            self._skin = 0.5 * r_med if old is None else min(max(old, self._skin_range[0]),
-                                                             self._skin_range[1])
+            self._skin = self._clip_skin(0.5 * r_med if old is None else old)
             if getattr(self, "_skin_window", None) is None:
                 self._skin_window = [0, 0]
         else:
@@ -716,6 +715,11 @@ class Simulation:
         self._stats["rebuilds"] += 1
         self._force_rebuild = False
 
+    def _clip_skin(self, skin):
+        """An automatic skin kept within :data:`AUTO_SKIN_RANGE` of the median radius, m."""
+        lo, hi = self._skin_range
+        return min(max(skin, lo), hi)
+
     def _adapt_skin(self, steps):
         """Re-choose an automatic skin from the last few thousand steps (:mod:`dem.skin`)."""
         from dem.skin import skin_factor, touching_pairs
@@ -730,7 +734,7 @@ class Simulation:
         touching = touching_pairs(b["x"], b["y"], b["r"], pi, pj)
         f = skin_factor(win[0], win[1], self.n_balls, len(pi), touching)
         self._skin_window = [0, 0]
-        new = min(max(self._skin * f, self._skin_range[0]), self._skin_range[1])
+        new = self._clip_skin(self._skin * f)
         if abs(new / self._skin - 1.0) > 0.1:
             # the lists were built for the old skin: a wider one must not be trusted with them
             self._skin = new
