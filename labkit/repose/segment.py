@@ -278,6 +278,50 @@ def _pile_components(cand, low, base, H, W, name, reasons, source):
     return (piles[0] if piles else None), cut
 
 
+#: Largest chroma distance (CIELAB a*b*, 8-bit units) from a candidate's median chroma at
+#: the plate kept by the "one colour" candidates, and the multiple of the chroma's robust
+#: spread there that widens it for a speckled sand.
+CHROMA_TOL, CHROMA_SPREAD_K = 6.0, 4.0
+
+
+def _one_chroma(cand, low, chroma):
+    """The pixels of ``cand`` whose chroma is within tolerance of the candidate's median
+    chroma where it meets the plate (``low``), or None when the candidate has no such
+    pixels or loses none."""
+    foot = cand & low
+    if foot.sum() < 20:
+        return None
+    c = chroma[foot]
+    med = np.median(c, axis=0)
+    d_foot = np.hypot(*(c - med).T)
+    tol = max(CHROMA_TOL, CHROMA_SPREAD_K * 1.4826 * float(np.median(d_foot)))
+    d = np.hypot(chroma[..., 0] - med[0], chroma[..., 1] - med[1])
+    out = cand & (d <= tol)
+    if out.sum() == cand.sum():
+        return None
+    return out
+
+
+def _open_until_pile(cand0, low, base, name, reasons, source):
+    """Growing openings of a candidate mask (:data:`OPEN_SIZES_PX`), which cut thin
+    attachments (edges of clutter touching the pile, a cable behind it), until one
+    pile-shaped blob remains: (its :func:`_pile_components` entry or None, whether a
+    pile-shaped blob ran off the image edge)."""
+    import cv2
+
+    H, W = cand0.shape
+    cand0 = cand0.astype(np.uint8)
+    cut = False
+    for size in OPEN_SIZES_PX:
+        kern = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+        cand = cv2.morphologyEx(cand0, cv2.MORPH_OPEN, kern).astype(bool)
+        found, cut_here = _pile_components(cand, low, base, H, W, name, reasons, source)
+        cut = cut or cut_here
+        if found is not None:
+            return found, cut
+    return None, cut
+
+
 def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Silhouette:
     """Segment the pile without using its colour (grey, white or black sands).
 
@@ -313,8 +357,12 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
     the plate (:data:`MIN_MONOTONY`, :data:`MIN_SOLIDITY`, :data:`FILL_RANGE`,
     :data:`MAX_MEAN_SLOPE_DEG`, :data:`MAX_TOE_HEIGHT`, :data:`MAX_STEP_HEIGHT`) are kept; the
     candidate with the best shape score (monotony times solidity, to 0.001), then the
-    first in the order above, wins. The outline is then refined on the colours as for the
-    colour segmentation.
+    first in the order above, wins. When none is, the brighter and darker candidates are
+    tried once more with only the pixels within :data:`CHROMA_TOL` (or
+    :data:`CHROMA_SPREAD_K` robust spreads) of their median CIELAB chroma where they meet the
+    plate ("brighter, one colour", "darker, one colour"): a colourless sand has one chroma,
+    and coloured clutter touching a flank is cut away. The outline is then refined on the
+    colours as for the colour segmentation.
     """
     import cv2
 
@@ -360,29 +408,38 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
             cands["brighter, textured"] = cands["brighter"] & textured
             cands["darker, textured"] = cands["darker"] & textured
     low = above & (v < 4.0)
-    best, reasons, cut, speckle_pile = None, [], None, False
+    best, reasons, cut, speckle_pile = None, [], False, False
     for order, (name, cand0) in enumerate(cands.items()):
         if speckle_pile and "textured" in name:
             # the local deviation lights up clutter's outlines as brightly as the sand
             # (a flank touched by a box takes the box's edge); the speckle is the same
             # cue without them, so the textured candidates are only its fallback
             continue
-        cand0 = (cand0 & above).astype(np.uint8)
-        # growing openings cut the thin attachments (edges of clutter touching the pile,
-        # a cable behind it) until one pile-shaped blob remains
-        for size in OPEN_SIZES_PX:
-            kern = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
-            cand = cv2.morphologyEx(cand0, cv2.MORPH_OPEN, kern).astype(bool)
-            found, cut_here = _pile_components(cand, low, base, H, W, name, reasons, source)
+        found, cut_here = _open_until_pile(cand0 & above, low, base, name, reasons, source)
+        cut = cut or cut_here
+        if found is not None:
+            # the best shape score, then the plain brighter/darker candidates (sharp
+            # edges) before the textured ones (edges blurred by the texture window)
+            key = (round(found[0], 3), -order)
+            if best is None or key > best[0]:
+                best = (key, name, found)
+            speckle_pile = speckle_pile or name == "speckled"
+    if best is None:
+        # clutter of another colour touching the flank (a blue disc behind it, a purple
+        # box at its toe) joins a brightness candidate and spoils its shape; a colourless
+        # sand has one chroma, so, as a last resort, each brightness candidate is tried
+        # again without the pixels far from its own chroma at the plate
+        lab = cv2.cvtColor(np.clip(rgb, 0, 255).astype(np.uint8), cv2.COLOR_RGB2LAB)
+        chroma = cv2.GaussianBlur(lab[..., 1:].astype(np.float32), (0, 0), 1.5)
+        for name in ("brighter", "darker"):
+            one = _one_chroma(cands[name] & above, low, chroma) if name in cands else None
+            if one is None:
+                continue
+            name = name + ", one colour"
+            found, cut_here = _open_until_pile(one, low, base, name, reasons, source)
             cut = cut or cut_here
-            if found is not None:
-                # the best shape score, then the plain brighter/darker candidates (sharp
-                # edges) before the textured ones (edges blurred by the texture window)
-                key = (round(found[0], 3), -order)
-                if best is None or key > best[0]:
-                    best = (key, name, found)
-                speckle_pile = speckle_pile or name == "speckled"
-                break
+            if found is not None and (best is None or round(found[0], 3) > best[0][0]):
+                best = ((round(found[0], 3), 0), name, found)
     if best is None:
         if cut:  # a pile-shaped candidate ran off the edge (not merely: one was tried)
             raise PileCutError("the pile is cut by the image edge; frame the whole pile",

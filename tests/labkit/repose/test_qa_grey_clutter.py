@@ -16,11 +16,16 @@ def grey_sand(monkeypatch):
     monkeypatch.setitem(synth.SAND_RGB, "Grey", (150, 150, 150))
 
 
-def _photo(seed):
+@pytest.fixture
+def black_sand(monkeypatch):
+    monkeypatch.setitem(synth.SAND_RGB, "Black", (70, 68, 66))
+
+
+def _photo(seed, sand="Grey"):
     g = np.random.default_rng(seed)
     left = 20 + 25 * g.random()
     right = float(np.clip(left + g.uniform(-2, 2), 20, 45))
-    return synth.pile_photo(left, right, sand="Grey", seed=seed)
+    return synth.pile_photo(left, right, sand=sand, seed=seed)
 
 
 def test_grey_pile_with_clutter_on_its_flank_is_measured(grey_sand):
@@ -61,5 +66,17 @@ def test_grey_pile_clear_of_clutter_is_measured(grey_sand):
     img, truth = _photo(500)
     r = measure_photo(img, source="grey.png").result
     # measured +0.28 / -0.34 deg off the drawn 34.17 / 35.58
+    assert r.left_deg == pytest.approx(truth["left_deg"], abs=1.0)
+    assert r.right_deg == pytest.approx(truth["right_deg"], abs=1.0)
+
+
+def test_black_pile_with_a_coloured_disc_behind_its_flank_is_measured(black_sand):
+    # seed 522: a blue disc, as dark as the sand, stands behind the right flank, so the
+    # darker candidate steps by 20 % of the height at the disc; the black sand's speckle is
+    # too faint against the wall's for the speckled one (before the one-colour fallback:
+    # "no pile found"). Measured +0.07 / -0.23 deg off the drawn 20.30 / 20.92
+    img, truth = _photo(522, "Black")
+    r = measure_photo(img, source="black.png").result
+    assert r.inputs["segmentation"] == "darker, one colour"
     assert r.left_deg == pytest.approx(truth["left_deg"], abs=1.0)
     assert r.right_deg == pytest.approx(truth["right_deg"], abs=1.0)
