@@ -74,6 +74,10 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=None, help="DEM processes (drum)")
     ap.add_argument("--store", default=None, help="DEM run store (drum)")
     ap.add_argument("--out", default=None, help="output folder")
+    ap.add_argument("--signatures", choices=["start", "calibrated"], default="calibrated",
+                    help="where the candidates' signatures are measured: where the base "
+                         "calibration ends (labkit diagnose's path, default) or at the "
+                         "model's start values (shared between cases, as the CI check)")
     args = ap.parse_args(argv)
     seeds = tuple(int(s) for s in args.seeds.split(","))
     out = Path(args.out or f"out/bench_randomized_{args.world}")
@@ -97,7 +101,7 @@ def main(argv=None) -> int:
               f"{row['ranked_first']}, {time.perf_counter() - t0:.0f} s", flush=True)
 
     res = run_randomized(predict, world, args.cases, seed=args.seed, noise_deg=args.noise,
-                         seeds=seeds, progress=tick)
+                         seeds=seeds, progress=tick, signatures_at=args.signatures)
     wall = time.perf_counter() - t0
     summ = summarize(res, noise_deg=args.noise)
     summ.update(world=args.world, seed=args.seed, wall_s=wall,

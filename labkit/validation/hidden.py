@@ -111,14 +111,17 @@ def _rel_ok(fitted, truth) -> bool:
 def run_hidden(predict, model: ModelFile, design: pd.DataFrame, case: HiddenCase, *,
                noise_deg: float = 0.5, noise_seed: int = 0,
                seeds: Sequence[int] | None = None, base_iter: int = 1,
-               after_iter: int = 3, truth_predict=None) -> HiddenResult:
+               after_iter: int = 3, truth_predict=None,
+               signatures_at: str = "start") -> HiddenResult:
     """Synthesise, diagnose, add the named effect, re-calibrate; check issue 8's criteria.
 
     ``base_iter`` Gauss-Newton steps for the base model (its sensitivities at the start
     values are shared between cases); ``after_iter`` for the model with the effect.
     ``truth_predict`` runs the truth (default ``predict``; e.g. an in-process DEM for an
     effect registered only in this process). ``seeds`` (default: the case's, else the
-    model's) are used for the truth and the model alike.
+    model's) are used for the truth and the model alike. ``signatures_at="calibrated"``
+    measures the candidates' signatures where the base calibration ends, as ``labkit
+    diagnose`` does (more runs: they are no longer shared between truths).
     """
     if seeds is None and case.seeds is not None:
         seeds = tuple(case.seeds)
@@ -126,7 +129,7 @@ def run_hidden(predict, model: ModelFile, design: pd.DataFrame, case: HiddenCase
                       seed=noise_seed, seeds=seeds)
     table = MeasurementTable.from_frame(meas, source=f"<synth {case.name}>")
     res = validate(predict, model, table, seeds=seeds, max_iter=base_iter,
-                   signatures_at="start")
+                   signatures_at=signatures_at)
     d = res.diagnosis
     ranking = tuple(c.name for c in d.ranking)
     first = ranking[0] if ranking else None

@@ -148,8 +148,11 @@ def _effect_size(predict, case: HiddenCase, design: pd.DataFrame, world: World,
 
 def run_randomized(predict, world: World, n_cases: int, *, seed: int = 0,
                    noise_deg: float = 0.5, seeds=(1, 2), base_iter: int = 2,
-                   after_iter: int = 4, truth_predict=None, progress=None) -> pd.DataFrame:
-    """Run ``n_cases`` random cases; one row per case (see :func:`summarize`)."""
+                   after_iter: int = 4, truth_predict=None, progress=None,
+                   signatures_at: str = "calibrated") -> pd.DataFrame:
+    """Run ``n_cases`` random cases; one row per case (see :func:`summarize`).
+    ``signatures_at`` as in :func:`labkit.validation.hidden.run_hidden`; by default
+    "calibrated", the path ``labkit diagnose`` takes."""
     rng = np.random.default_rng(seed)
     out = []
     for k in range(n_cases):
@@ -158,7 +161,8 @@ def run_randomized(predict, world: World, n_cases: int, *, seed: int = 0,
         size, beyond = _effect_size(tp, case, design, world, seeds)
         res = run_hidden(predict, world.model, design, case, noise_deg=noise_deg,
                          noise_seed=seed * 1000 + k, seeds=seeds, base_iter=base_iter,
-                         after_iter=after_iter, truth_predict=truth_predict)
+                         after_iter=after_iter, truth_predict=truth_predict,
+                         signatures_at=signatures_at)
         named = res.best if res.verdict in ("effect", "partly explained") else None
         truth = case.hidden if case.hidden not in (None, "unexplained") else None
         wrong = named is not None and named != truth and \

@@ -41,3 +41,25 @@ def test_randomized_slice_meets_the_targets_on_the_toy():
     # no hidden effect: "no effect needed" every time
     assert s["no_effect_said_none"] == pytest.approx(1.0)
     assert s["rmse_after_over_noise_median"] <= 1.5
+
+
+
+def test_signatures_at_calibrated_probe_the_candidates_where_the_base_fit_ends(monkeypatch):
+    # the benchmark's --signatures calibrated takes labkit diagnose's path: the candidates'
+    # signatures are measured at the calibrated friction, not at the model's start (0.5)
+    import labkit.validation.workflow as wf
+
+    seen = []
+
+    def recording(predict, model, table, cal, *, seeds=None, theta=None):
+        seen.append(float((cal.theta if theta is None else theta)[0]))
+        return real(predict, model, table, cal, seeds=seeds, theta=theta)
+
+    real = wf.measure_signatures
+    monkeypatch.setattr(wf, "measure_signatures", recording)
+    run_randomized(toy_predict, toy_world(), 2, seed=7, signatures_at="start")
+    assert seen == [0.5, 0.5]
+    seen.clear()
+    res = run_randomized(toy_predict, toy_world(), 2, seed=7, signatures_at="calibrated")
+    assert len(seen) == 2 and all(abs(f - 0.5) > 1e-3 for f in seen)
+    assert len(res) == 2
