@@ -18,7 +18,7 @@ _TEMPLATE = '''\
 import math
 import numpy as np
 from numba import njit, prange
-from dem.neighbours import build_pairs, build_wall_pairs, pair_chunks, segment_point
+from dem.neighbours import {build_pairs}, build_wall_pairs, pair_chunks, segment_point
 from dem.integration import integrate_clumps, integrate_free, move_walls
 from dem.contact_laws import {law} as normal_law
 {imports}
@@ -59,7 +59,7 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
     for step in range(nsteps):
         # ---- neighbour lists: rebuilt only after enough displacement
         if need:
-            pi, pj, ph = build_pairs(x, y, r, clump, skin, pi, pj, ph)
+            pi, pj, ph = {build_call}
             qi, qw, qh = build_wall_pairs(x, y, r, wax, way, wbx, wby, wact, skin, qi, qw, qh)
             pair_chunks(ph, C, pbounds)
             for i in range(n):
@@ -372,6 +372,10 @@ def compose(law, effects, threads):
         law={"hertz": "normal_hertz", "linear": "normal_linear"}[law],
         imports="\n".join(imports),
         prange_line="" if parallel else "prange = range  # noqa: F811",
+        # the candidate scan of a list build, three quarters of it, on every thread too
+        build_pairs="build_pairs_parallel" if parallel else "build_pairs",
+        build_call=("build_pairs_parallel(x, y, r, clump, skin, pi, pj, ph, C)" if parallel
+                    else "build_pairs(x, y, r, clump, skin, pi, pj, ph)"),
         parallel=parallel,
         cache=cacheable,
         eff_args="".join(", " + a for a in eff_args),

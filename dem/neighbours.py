@@ -8,7 +8,7 @@ Both lists are sorted by key (``i * n + j`` and ``i * nw + w``) so history is me
 """
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 # The helpers below (and the x-bins of build_wall_pairs) replace np.median, np.argsort,
 # np.sort, np.searchsorted, array reductions and slice copies inside the list builders:
@@ -108,30 +108,20 @@ def _grow(a, m, cap):
     return out
 
 
-@njit(cache=True)
-def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
-    """Ball-ball Verlet list with history merged from the previous list.
+@njit(cache=True, inline="always")
+def _grid(x, y, r, clump, skin):
+    """Cells for :func:`build_pairs`: ``(xmin, ymin, cs, ncx, ncy, head, order, xs, ys, rs,
+    cl)``.
 
-    Returns ``(pi, pj, ph)``: int64 arrays of the pairs and their (npairs, nh) history,
-    sorted by ``i * n + j``. The cells are sized for a median ball, and each pair is found
-    from its larger ball (the higher index among equals), which scans the cells its own
-    reach ``2 r + skin`` needs: with one cell size for the largest ball, a well-graded
-    sample's cells held dozens of fines each. The balls are copied in cell order so a row of
-    cells is read contiguously, with a branch-free test per candidate; a counting sort by
-    the first index puts the pairs in key order. The list is the one a scan of every
-    candidate within ``r_i + r_j + skin`` gives (funnel pours, benchmarks/funnel_profile.py:
-    2,000 four-ball clumps 750-1,010 us a build before, 340-440 us after; 1,000 well-graded
-    clumps 2.3-2.9 ms before, 0.9-1.0 ms after; the paper pour's 8,000 disks under a funnel
-    200 mm up, 158,000 cells: 6.4 ms before, 2.0 ms after).
+    Cells are sized for a median ball (each pair is found from its larger ball, which
+    searches as many cells as its own reach ``2 r + skin`` needs). ``order`` lists the balls
+    cell by cell, ``head[c + 1]:head[c + 2]`` is cell c's slice of it, and ``xs, ys, rs``
+    are the balls' coordinates and radii copied in that order, so a row of cells is read
+    contiguously.
     """
     n = x.shape[0]
-    nh = old_h.shape[1]
-    if n < 2:
-        return np.empty(0, np.int64), np.empty(0, np.int64), np.zeros((0, nh))
     xmin, xmax = _extent(x)
     ymin, ymax = _extent(y)
-    # cells for a typical ball; each pair is found from its larger ball, which searches
-    # as many cells as its own reach 2 r + skin needs
     cs = 2.0 * _median(r) + skin
     area = (xmax - xmin + cs) * (ymax - ymin + cs)
     if area / (cs * cs) > 32.0 * n + 64.0:
@@ -172,11 +162,20 @@ def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
         ys[q] = y[i]
         rs[q] = r[i]
         cl[q] = clump[i]
-    cap = 8 * n + 64
-    pa = np.empty(cap, np.int64)
-    pb = np.empty(cap, np.int64)
-    m = 0
-    for i in range(n):
+    return xmin, ymin, cs, ncx, ncy, head, order, xs, ys, rs, cl
+
+
+@njit(cache=True, inline="always")
+def _scan(i0, i1, x, y, r, clump, skin, xmin, ymin, cs, ncx, ncy, head, order, xs, ys, rs,
+          cl, pa, pb, m, cap):
+    """Pairs found from balls ``i0`` to ``i1 - 1``, written to ``pa, pb`` from ``m`` on;
+    stops before a ball whose candidates could pass ``cap``.
+
+    Returns ``(m, i)``: the end of what was written and the ball to go on from (``i >= i1``
+    when every ball was scanned).
+    """
+    i = i0
+    while i < i1:
         ri = r[i]
         reach = 2.0 * ri + skin
         # cells whose balls can lie within reach of ball i's centre
@@ -188,9 +187,7 @@ def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
         for yy in range(y0, y1 + 1):
             bound += head[yy * ncx + x1 + 2] - head[yy * ncx + x0 + 1]
         if m + bound > cap:
-            cap = 2 * (m + bound)
-            pa = _grow(pa, m, cap)
-            pb = _grow(pb, m, cap)
+            return m, i
         xi = x[i]
         yi = y[i]
         rsk = ri + skin
@@ -207,6 +204,31 @@ def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
                 pa[m] = min(i, j)
                 pb[m] = max(i, j)
                 m += np.int64(hit)
+        i += 1
+    return m, i
+
+
+@njit(cache=True, inline="always")
+def _scan_growing(i0, i1, x, y, r, clump, skin, G, pa, pb, m):
+    """:func:`_scan` over balls ``i0`` to ``i1 - 1``, growing ``pa, pb`` as needed; returns
+    ``(pa, pb, m)``."""
+    xmin, ymin, cs, ncx, ncy, head, order, xs, ys, rs, cl = G
+    i = i0
+    while i < i1:
+        m, i = _scan(i, i1, x, y, r, clump, skin, xmin, ymin, cs, ncx, ncy, head, order, xs,
+                     ys, rs, cl, pa, pb, m, pa.shape[0])
+        if i < i1:
+            cap = 2 * pa.shape[0] + 64
+            pa = _grow(pa, m, cap)
+            pb = _grow(pb, m, cap)
+    return pa, pb, m
+
+
+@njit(cache=True, inline="always")
+def _finish(pa, pb, m, n, old_i, old_j, old_h):
+    """The found pairs in key order ``i * n + j`` (whatever order they were found in) with
+    the history of the pairs also in the old list: ``(pi, pj, ph)``."""
+    nh = old_h.shape[1]
     # counting sort by the first index, then each ball's partners in increasing order
     first, by_first = _buckets(pa, m, n)
     pi = np.empty(m, np.int64)
@@ -234,6 +256,102 @@ def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
             for s in range(nh):
                 ph[k, s] = old_h[a, s]
     return pi, pj, ph
+
+
+@njit(cache=True)
+def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
+    """Ball-ball Verlet list with history merged from the previous list.
+
+    Returns ``(pi, pj, ph)``: int64 arrays of the pairs and their (npairs, nh) history,
+    sorted by ``i * n + j``. The cells are sized for a median ball, and each pair is found
+    from its larger ball (the higher index among equals), which scans the cells its own
+    reach ``2 r + skin`` needs: with one cell size for the largest ball, a well-graded
+    sample's cells held dozens of fines each. The balls are copied in cell order so a row of
+    cells is read contiguously, with a branch-free test per candidate; a counting sort by
+    the first index puts the pairs in key order. The list is the one a scan of every
+    candidate within ``r_i + r_j + skin`` gives (funnel pours, benchmarks/funnel_profile.py:
+    2,000 four-ball clumps 750-1,010 us a build before, 340-440 us after; 1,000 well-graded
+    clumps 2.3-2.9 ms before, 0.9-1.0 ms after; the paper pour's 8,000 disks under a funnel
+    200 mm up, 158,000 cells: 6.4 ms before, 2.0 ms after).
+    """
+    n = x.shape[0]
+    if n < 2:
+        return np.empty(0, np.int64), np.empty(0, np.int64), np.zeros((0, old_h.shape[1]))
+    G = _grid(x, y, r, clump, skin)
+    cap = 8 * n + 64
+    pa, pb, m = _scan_growing(0, n, x, y, r, clump, skin, G, np.empty(cap, np.int64),
+                              np.empty(cap, np.int64), 0)
+    return _finish(pa, pb, m, n, old_i, old_j, old_h)
+
+
+#: Balls a thread scans at a time in :func:`build_pairs_parallel` (blocks dealt out in
+#: turn, so a thread's share mixes the stream's balls and the heap's).
+SCAN_BLOCK = 256
+
+
+@njit(cache=True, parallel=True)
+def _scan_blocks(C, per, x, y, r, clump, skin, xmin, ymin, cs, ncx, ncy, head, order, xs,
+                 ys, rs, cl, pa, pb):
+    """The candidate scan of :func:`build_pairs_parallel` on ``C`` threads: thread c scans
+    the blocks ``c, c + C, ...`` of :data:`SCAN_BLOCK` balls into ``pa, pb`` from ``c * per``
+    on. Returns, per thread, the end of what it wrote, or -1 where its slice filled up.
+
+    Only this loop is compiled ``parallel=True``: in a parallel function, numba also turns
+    the array allocations and loops of the list's other stages into parallel regions.
+    """
+    n = x.shape[0]
+    nblk = (n + SCAN_BLOCK - 1) // SCAN_BLOCK
+    end = np.zeros(C, np.int64)
+    for c in prange(C):
+        m = c * per
+        cap = m + per
+        for t in range((nblk - c + C - 1) // C):
+            i0 = (c + t * C) * SCAN_BLOCK
+            i1 = min(i0 + SCAN_BLOCK, n)
+            m, i = _scan(i0, i1, x, y, r, clump, skin, xmin, ymin, cs, ncx, ncy, head, order,
+                         xs, ys, rs, cl, pa, pb, m, cap)
+            if i < i1:
+                m = -1
+                break
+        end[c] = m
+    return end
+
+
+@njit(cache=True)
+def build_pairs_parallel(x, y, r, clump, skin, old_i, old_j, old_h, C):
+    """:func:`build_pairs` with the candidate scan (two thirds of a build: 1.07 of 1.6 ms
+    in the paper pour, benchmarks/README.md) split over ``C`` threads.
+
+    Thread c scans the blocks of :data:`SCAN_BLOCK` balls ``c, c + C, ...`` into its own
+    slice of one buffer (8 pairs a ball, where a 2D pour lists 1.5-4); should one fill up,
+    the list is built on one thread instead. The pairs are then sorted into key order as in
+    :func:`build_pairs`, so the list is the same pair for pair, whatever ``C``.
+    """
+    n = x.shape[0]
+    if n < 2:
+        return np.empty(0, np.int64), np.empty(0, np.int64), np.zeros((0, old_h.shape[1]))
+    xmin, ymin, cs, ncx, ncy, head, order, xs, ys, rs, cl = _grid(x, y, r, clump, skin)
+    nblk = (n + SCAN_BLOCK - 1) // SCAN_BLOCK
+    per = 8 * ((n + C - 1) // C) + 64 * (nblk // C + 1)
+    pa = np.empty(C * per, np.int64)
+    pb = np.empty(C * per, np.int64)
+    end = _scan_blocks(C, per, x, y, r, clump, skin, xmin, ymin, cs, ncx, ncy, head, order,
+                       xs, ys, rs, cl, pa, pb)
+    total = 0
+    for c in range(C):
+        if end[c] < 0:
+            return build_pairs(x, y, r, clump, skin, old_i, old_j, old_h)
+        total += end[c] - c * per
+    # the slices end to end, then into key order
+    qa = np.empty(total, np.int64)
+    qb = np.empty(total, np.int64)
+    m = 0
+    for c in range(C):
+        for k in range(c * per, end[c]):
+            qa[m] = pa[k]
+            qb[m] = pb[k]
+            m += 1
+    return _finish(qa, qb, m, n, old_i, old_j, old_h)
 
 
 #: A touching pair costs the step kernel about five times a listed pair apart (30 against

@@ -40,6 +40,34 @@ def test_polydisperse_list_equals_brute_force(ratio):
     assert ph.shape == (len(pi), 2) and not ph.any()
 
 
+@pytest.mark.parametrize("threads,skin_radii", [(2, 0.5), (3, 0.5), (2, 6.0), (5, 6.0)])
+def test_parallel_build_gives_the_serial_list(threads, skin_radii):
+    # the threaded builder's list and history equal the serial one's pair for pair; a skin
+    # of 6 radii lists more pairs than the threads' slices hold (8 a ball), so a slice
+    # fills up and the list is built on one thread instead
+    from dem.neighbours import SCAN_BLOCK, build_pairs_parallel
+
+    rng = np.random.default_rng(11)
+    n = 3 * SCAN_BLOCK + 17  # blocks dealt out unevenly, the last one short
+    r = 1e-4 * np.exp(rng.uniform(0.0, np.log(3.5), n))
+    x = rng.uniform(0.0, 0.012, n)
+    y = rng.uniform(0.0, 0.008, n)
+    clump = np.where(np.arange(n) < 300, np.arange(n) // 3, -1).astype(np.int64)
+    skin = skin_radii * 1e-4
+    none_i = np.empty(0, np.int64)
+    old = build_pairs(x, y, r, clump, 0.3e-4, none_i, none_i, np.zeros((0, 2)))
+    old[2][:] = rng.random(old[2].shape)  # history to carry over
+    serial = build_pairs(x, y, r, clump, skin, *old)
+    par = build_pairs_parallel(x, y, r, clump, skin, *old, threads)
+    # the slices hold C * (8 ceil(n / C) + 64 (blocks // C + 1)) <= 6,672 pairs in all: a
+    # longer list cannot have fitted
+    assert len(serial[0]) > (6_672 if skin_radii > 1 else 1_000)
+    for a, b in zip(serial, par, strict=True):
+        assert np.array_equal(a, b)
+    assert list(zip(par[0].tolist(), par[1].tolist(), strict=True)) == brute_pairs(
+        x, y, r, clump, skin)
+
+
 def test_history_follows_its_pair():
     # three balls in a row; the middle pair's history survives a rebuild in which the
     # far pair (0, 2) joins the list
