@@ -31,6 +31,7 @@ sys.path.insert(0, str(ROOT))
 
 from labkit.fileio import save_figure, write_csv, write_json  # noqa: E402
 from labkit.validation.randomized import drum_world, run_randomized, summarize  # noqa: E402
+from labkit.validation.workflow import MAX_ITER  # noqa: E402
 
 
 def _figure(res, summ):
@@ -78,6 +79,12 @@ def main(argv=None) -> int:
                     help="where the candidates' signatures are measured: where the base "
                          "calibration ends (labkit diagnose's path, default) or at the "
                          "model's start values (shared between cases, as the CI check)")
+    ap.add_argument("--base-iter", type=int, default=MAX_ITER,
+                    help=f"Gauss-Newton steps of the base calibration (default {MAX_ITER}, "
+                         "labkit diagnose's --max-iter)")
+    ap.add_argument("--after-iter", type=int, default=MAX_ITER,
+                    help=f"Gauss-Newton steps of the re-fit with the effect (default "
+                         f"{MAX_ITER}, labkit validate's --max-iter)")
     args = ap.parse_args(argv)
     seeds = tuple(int(s) for s in args.seeds.split(","))
     out = Path(args.out or f"out/bench_randomized_{args.world}")
@@ -101,7 +108,8 @@ def main(argv=None) -> int:
               f"{row['ranked_first']}, {time.perf_counter() - t0:.0f} s", flush=True)
 
     res = run_randomized(predict, world, args.cases, seed=args.seed, noise_deg=args.noise,
-                         seeds=seeds, progress=tick, signatures_at=args.signatures)
+                         seeds=seeds, progress=tick, signatures_at=args.signatures,
+                         base_iter=args.base_iter, after_iter=args.after_iter)
     wall = time.perf_counter() - t0
     summ = summarize(res, noise_deg=args.noise)
     summ.update(world=args.world, seed=args.seed, wall_s=wall,

@@ -47,6 +47,7 @@ def add_run_options(p) -> None:
                    help="Dask scheduler address for the runs (default: local processes)")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="local worker processes (default: all cores)")
+    # labkit.validation.workflow.MAX_ITER (not imported here: 1.3 s; a test ties the two)
     p.add_argument("--max-iter", type=int, default=6, metavar="N",
                    help="most Gauss-Newton steps of the calibration (default 6)")
     add_common_options(p)

@@ -32,6 +32,7 @@ import pandas as pd
 
 from labkit.validation.hidden import HiddenCase, _rel_ok, run_hidden
 from labkit.validation.modelfile import ModelFile
+from labkit.validation.workflow import MAX_ITER
 
 __all__ = ["World", "draw_case", "run_randomized", "summarize", "drum_world",
            "TARGETS"]
@@ -147,12 +148,18 @@ def _effect_size(predict, case: HiddenCase, design: pd.DataFrame, world: World,
 
 
 def run_randomized(predict, world: World, n_cases: int, *, seed: int = 0,
-                   noise_deg: float = 0.5, seeds=(1, 2), base_iter: int = 2,
-                   after_iter: int = 4, truth_predict=None, progress=None,
+                   noise_deg: float = 0.5, seeds=(1, 2), base_iter: int = MAX_ITER,
+                   after_iter: int = MAX_ITER, truth_predict=None, progress=None,
                    signatures_at: str = "calibrated") -> pd.DataFrame:
     """Run ``n_cases`` random cases; one row per case (see :func:`summarize`).
-    ``signatures_at`` as in :func:`labkit.validation.hidden.run_hidden`; by default
-    "calibrated", the path ``labkit diagnose`` takes."""
+
+    By default every step takes the users' path: the candidates' signatures where the base
+    calibration ends (``signatures_at="calibrated"``, as ``labkit diagnose``; "start" as the
+    CI checks of :func:`labkit.validation.hidden.run_hidden`), and as many Gauss-Newton steps
+    for the base model (``base_iter``) and for the model with the effect (``after_iter``) as
+    ``labkit diagnose`` and ``labkit validate --with`` take (:data:`MAX_ITER`; the benchmark
+    took 2 and 4 until 2026-12-18, and re-fits still improving after 4 steps were scored as
+    failures a user would not have seen)."""
     rng = np.random.default_rng(seed)
     out = []
     for k in range(n_cases):

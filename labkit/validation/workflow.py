@@ -77,9 +77,14 @@ def add_effects(model: ModelFile, names: Sequence[str], starts: dict | None = No
     return model
 
 
+#: Most Gauss-Newton steps of a calibration on the users' path (``labkit validate`` and
+#: ``labkit diagnose --max-iter``); the randomized benchmark takes the same by default.
+MAX_ITER = 6
+
+
 def validate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
              run_diagnosis: bool = True, seeds: Sequence[int] | None = None,
-             max_iter: int = 6, model_sd_deg: float | None = None,
+             max_iter: int = MAX_ITER, model_sd_deg: float | None = None,
              signatures_at: str = "calibrated") -> Validation:
     """Calibrate ``model`` on ``table``, then (optionally) diagnose its residuals.
 

@@ -194,3 +194,20 @@ def test_diagnose_then_validate_with_take_one_path(files, capsys):
     assert fitted == pytest.approx(0.1, rel=0.3)
     used = tomllib.loads((out / "model_used.toml").read_text())
     assert used["effects"]["rolling_resistance"]["mu_r"] == pytest.approx(fitted)
+
+
+def test_max_iter_default_is_the_library_s_and_the_benchmark_s():
+    # the CLI keeps the literal (importing the workflow costs 1.3 s at start-up); the
+    # randomized benchmark's defaults are the same MAX_ITER, so it scores the users' path
+    import inspect
+
+    from labkit.cli import build_parser
+    from labkit.validation.randomized import run_randomized
+    from labkit.validation.workflow import MAX_ITER
+
+    parser = build_parser()
+    for cmd in ("validate", "diagnose"):
+        args = parser.parse_args([cmd, "--model", "m.toml", "t.csv"])
+        assert args.max_iter == MAX_ITER == 6
+    sig = inspect.signature(run_randomized)
+    assert sig.parameters["base_iter"].default == sig.parameters["after_iter"].default == MAX_ITER
