@@ -311,18 +311,40 @@ def loo_residuals(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]
 
 
 def cross_validated_explained(rw, jw, aw) -> float:
-    """Fraction of the leave-one-out prediction error (PRESS, in noise units) that adding
-    the signature columns ``aw`` to the calibrated parameters' ``jw`` removes: above 0 when
-    the candidate fitted on the other rows predicts each held-out row better than the
-    parameters alone, at or below 0 when it only fits the rows it saw. NaN when no row can
-    be held out."""
-    e0, ok0 = loo_residuals(jw, rw)
-    e1, ok1 = loo_residuals(np.hstack([jw, aw]), rw)
-    ok = ok0 & ok1
-    press0 = float(np.sum(e0[ok] ** 2))
-    if not ok.any() or press0 <= 0:
+    """Fraction of the cross-validated prediction error (noise units) that adding the
+    signature columns ``aw`` to the calibrated parameters' ``jw`` removes: above 0 when the
+    candidate predicts rows it was not fitted on better than the parameters alone, at or
+    below 0 when it only fits the rows it saw. NaN when its columns leave no row to spare.
+
+    Generalised cross-validation (Golub, Heath & Wahba 1979, Technometrics 21(2) 215-223,
+    doi:10.1080/00401706.1979.10489751): each model's residual sum of squares over
+    ``(1 - p/n)^2``, ``p`` the rank of its columns. It is leave-one-out's error with every
+    row's leverage replaced by the mean, ``p/n``. Plain leave-one-out divides a row's
+    residual by ``1 - h_ii``: a row alone at its level of a per-level candidate (``h_ii``
+    0.9995 in a drum case of 8 rows and three plates) got a held-out error of 383 noise
+    units and made a candidate that explained 85 % of the residual (the truth, re-fitted
+    within 2 %) read -32,406 %.
+
+    >>> x = np.arange(8.0); one = np.ones((8, 1))
+    >>> round(cross_validated_explained(x - x.mean(), one, x[:, None]), 6)   # exact tilt
+    1.0
+    """
+    rw = np.asarray(rw, float)
+    n = rw.size
+
+    def gcv(cols):
+        q = _orth(np.asarray(cols, float).reshape(n, -1))
+        p = q.shape[1]
+        if p >= n:
+            return math.nan
+        e = rw - q @ (q.T @ rw) if p else rw
+        return float(e @ e) / (1.0 - p / n) ** 2
+
+    g0 = gcv(jw)
+    g1 = gcv(np.hstack([np.asarray(jw, float).reshape(n, -1), aw]))
+    if not (math.isfinite(g0) and math.isfinite(g1)) or g0 <= 0:
         return math.nan
-    return 1.0 - float(np.sum(e1[ok] ** 2)) / press0
+    return 1.0 - g1 / g0
 
 
 def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],

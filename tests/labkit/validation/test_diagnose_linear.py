@@ -174,7 +174,8 @@ def test_a_per_level_candidate_that_only_fits_noise_is_not_named():
     # residual: noise of sd 2 deg against a stated 0.5 (rng seed 4); a candidate with one
     # strength per pair of rows fits 66 % of it with delta-BIC -63.8 (strong, and >= the
     # 50 % of "partly explained"), yet each pair's partner predicts the held-out row worse
-    # than the calibrated offset alone: cross-validated explained -0.03 <= 0
+    # than the calibrated offset alone: cross-validated explained -0.03 <= 0 (every row's
+    # leverage is 0.5 here, so generalised and leave-one-out cross-validation agree)
     lab = np.repeat(np.arange(4), 2)
     m = np.zeros((N, 4))
     m[np.arange(N), lab] = 1.0
@@ -215,3 +216,26 @@ def test_an_effect_whose_interval_holds_its_off_value_is_not_named():
     assert top.strength_lo[0] < 0 < top.strength_hi[0] and not top.significant
     assert d.verdict == "unexplained" and d.best is None
     assert "its interval holds the value without the effect" in d.message
+
+
+def test_a_row_alone_at_its_level_does_not_sink_the_cross_validation():
+    # a drum case of the randomized benchmark (seed 4, R7, 2026-12-18): 8 rows, grain
+    # friction calibrated (jw), a base-plate friction per plate (aw: a disk row feels its
+    # plate 66.5 deg per unit, a clump row 1.68), the truth a slipperier rubber plate. The
+    # residual, in noise units:
+    rw = np.array([-0.3759, -20.463, -7.8184, 2.3247, -0.2465, 3.0116, -0.4555, 1.7474])
+    jw = np.array([4.3892, 4.3892, 8.6751, 8.6751, 4.3892, 8.6751, 4.3892, 8.6751])[:, None]
+    d, c = 66.4978, 1.6788
+    aw = np.array([[0, 0, d], [0, d, 0], [0, c, 0], [0, 0, c],
+                   [d, 0, 0], [c, 0, 0], [0, 0, d], [c, 0, 0]])
+    from labkit.validation.diagnose import cross_validated_explained, loo_residuals
+
+    # each plate's two rows: the disk row alone sets its strength (leverage 0.9995), so
+    # leave-one-out divides its residual by 1 - 0.9995 and reads -32,408 %
+    e0, ok0 = loo_residuals(jw, rw)
+    e1, ok1 = loo_residuals(np.hstack([jw, aw]), rw)
+    ok = ok0 & ok1
+    assert 1 - np.sum(e1[ok] ** 2) / np.sum(e0[ok] ** 2) == pytest.approx(-324.08, abs=0.01)
+    # generalised cross-validation: residual sums of squares 470.86 (rank 1) and 70.895
+    # (rank 4) over (1 - p/8)^2: 1 - (70.895 / 0.25) / (470.86 / 0.765625) = 0.5389
+    assert cross_validated_explained(rw, jw, aw) == pytest.approx(0.5389, abs=1e-4)
