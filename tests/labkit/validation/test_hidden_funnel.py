@@ -10,7 +10,11 @@ What CI affords is the case without a hidden effect on the design's four disk ro
 (``hidden.disk_rows``: base plate, grain size and humidity still vary independently;
 disks are the cheaper shape) with two seeds a row: the truth's friction is 0.5, the
 model starts at 0.4, so the diagnosis must re-calibrate friction and then find nothing
-left beyond the noise ("no effect needed").
+left beyond the noise ("no effect needed"). The base calibration takes as many
+Gauss-Newton steps as ``labkit diagnose`` (``MAX_ITER``): with one step, on another
+machine's realisation of the same seeds (2026-12-18), friction stopped short (RMSE 2.39
+deg, chi-square 72 on 3 dof) and the verdict was "unexplained"; with up to six it reached
+RMSE 0.58 deg and "no effect needed".
 
 It fails when the calibration does not reach the truth's friction (from 0.4 to 0.5 the
 disks' angle rises by 2.6-2.9 deg, measured on 8 seeds; left there, against the 2-seed
@@ -18,9 +22,10 @@ weights of about 1.1 deg a row, that is a chi-square near 20 on 4 rows, p < 0.01
 candidate's signature or the funnel's seed scatter makes the diagnosis name an effect that
 is not there, or when a funnel run gives no angle.
 
-Cost: 44 funnel runs of disks (the slowest at the low base friction of the base_friction
-probe, where the pile spreads), 412 s on one core with the two workers sharing it
-(2026-12-17, ``benchmarks/README.md``); about half that where each worker has a core.
+Cost: 44 funnel runs of disks with one base step (the slowest at the low base friction of
+the base_friction probe, where the pile spreads), 412 s on one core with the two workers
+sharing it (2026-12-17, ``benchmarks/README.md``); with up to six steps, this file's two
+tests 218 s with two workers on two idle cores (2026-12-18).
 """
 
 import math
@@ -28,6 +33,7 @@ import math
 import pytest
 
 from labkit.validation.engine import DemPredictor
+from labkit.validation.workflow import MAX_ITER
 from labkit.validation.hidden import (
     FUNNEL_SETUP,
     STANDARD_MODEL,
@@ -52,7 +58,7 @@ def test_funnel_no_hidden_effect_needs_none(dem_predict):
     cases = {c.name: c for c in standard_cases(FUNNEL_SETUP, seeds=SEEDS, **STANDARD_TRUTH)}
     model = standard_model(FUNNEL_SETUP, seeds=SEEDS, **STANDARD_MODEL)
     res = run_hidden(dem_predict, model, disk_rows(), cases["no hidden effect"],
-                     noise_deg=NOISE, noise_seed=11, base_iter=1)
+                     noise_deg=NOISE, noise_seed=11, base_iter=MAX_ITER)
     print(res.line())
     print(res.message)
     assert res.passed, res.line()
