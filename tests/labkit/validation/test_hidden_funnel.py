@@ -33,7 +33,6 @@ import math
 import pytest
 
 from labkit.validation.engine import DemPredictor
-from labkit.validation.workflow import MAX_ITER
 from labkit.validation.hidden import (
     FUNNEL_SETUP,
     STANDARD_MODEL,
@@ -43,6 +42,7 @@ from labkit.validation.hidden import (
     standard_cases,
     standard_model,
 )
+from labkit.validation.workflow import MAX_ITER
 
 SEEDS = (1, 2)
 NOISE = 0.5
