@@ -59,7 +59,7 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
     for step in range(nsteps):
         # ---- neighbour lists: rebuilt only after enough displacement
         if need:
-            pi, pj, ph = {build_call}
+            pi, pj, ph = {build_pairs}(x, y, r, clump, skin, pi, pj, ph{build_threads})
             qi, qw, qh = build_wall_pairs(x, y, r, wax, way, wbx, wby, wact, skin, qi, qw, qh)
             pair_chunks(ph, C, pbounds)
             for i in range(n):
@@ -374,8 +374,7 @@ def compose(law, effects, threads):
         prange_line="" if parallel else "prange = range  # noqa: F811",
         # the candidate scan of a list build, three quarters of it, on every thread too
         build_pairs="build_pairs_parallel" if parallel else "build_pairs",
-        build_call=("build_pairs_parallel(x, y, r, clump, skin, pi, pj, ph, C)" if parallel
-                    else "build_pairs(x, y, r, clump, skin, pi, pj, ph)"),
+        build_threads=", C" if parallel else "",
         parallel=parallel,
         cache=cacheable,
         eff_args="".join(", " + a for a in eff_args),

@@ -331,17 +331,18 @@ def cross_validated_explained(rw, jw, aw) -> float:
     """
     rw = np.asarray(rw, float)
     n = rw.size
+    jw = np.asarray(jw, float).reshape(n, -1)
 
     def gcv(cols):
-        q = _orth(np.asarray(cols, float).reshape(n, -1))
+        q = _orth(cols)
         p = q.shape[1]
         if p >= n:
             return math.nan
-        e = rw - q @ (q.T @ rw) if p else rw
+        e = rw - q @ (q.T @ rw)
         return float(e @ e) / (1.0 - p / n) ** 2
 
     g0 = gcv(jw)
-    g1 = gcv(np.hstack([np.asarray(jw, float).reshape(n, -1), aw]))
+    g1 = gcv(np.hstack([jw, aw]))
     if not (math.isfinite(g0) and math.isfinite(g1)) or g0 <= 0:
         return math.nan
     return 1.0 - g1 / g0
