@@ -33,7 +33,11 @@ candidate (``k`` strength values):
   (``lower``, ``upper``) is implausible and ranked after the plausible ones;
 * a lower-ranked candidate ``b`` is confusable with ``a`` when ``b``'s projected
   signatures can reproduce what ``a`` fitted: the cosine between ``A_a beta_a`` and the
-  span of ``A_b`` exceeds :data:`CONFUSABLE_COS`.
+  span of ``A_b`` exceeds :data:`CONFUSABLE_COS`;
+* a level whose column a line search ran up to a bound of the candidate's range
+  (:mod:`labkit.validation.linesearch`) and whose fit would go on past it is held at that
+  bound, the candidate's other levels fitted with it fixed; such a level is left out of
+  the span that makes the candidate confusable with another.
 
 The verdict is "no effect needed" when the calibrated model is consistent with the noise
 (chi-square p-value >= :data:`P_CONSISTENT`) and no candidate reaches
@@ -75,10 +79,10 @@ from labkit.validation.measurements import MeasurementTable
 from labkit.validation.modelfile import Candidate, ModelFile
 
 __all__ = ["Signature", "CandidateResult", "Confusion", "Diagnosis", "diagnose",
-           "measure_signatures", "covariate_association", "DELTA_BIC_STRONG",
+           "measure_signatures", "off_values", "covariate_association", "DELTA_BIC_STRONG",
            "CONFUSABLE_COS", "P_CONSISTENT", "EXPLAINED_ENOUGH", "EXPLAINED_PART",
-           "P_FOLLOWS", "IDENTIFIABLE_MIN", "loo_residuals", "cross_validated_explained",
-           "DEFAULT_SEPARATORS"]
+           "P_FOLLOWS", "IDENTIFIABLE_MIN", "EXTRAPOLATION_RATIO", "loo_residuals",
+           "cross_validated_explained", "DEFAULT_SEPARATORS"]
 
 #: delta-BIC at or below which a candidate is strong evidence (Kass & Raftery 1995: 6-10).
 DELTA_BIC_STRONG = -6.0
@@ -96,6 +100,9 @@ EXPLAINED_PART = 0.5
 P_FOLLOWS = 0.05
 #: Identifiability below which a candidate is reported as invisible to these tests.
 IDENTIFIABLE_MIN = 0.15
+#: A level's strength further from "off" than this many offsets of the point its column
+#: was run at (the probe, or a line search's point) is a straight-line extrapolation.
+EXTRAPOLATION_RATIO = 2.0
 
 #: Conditions that set each known effect apart from its look-alikes (where it acts).
 DEFAULT_SEPARATORS = {
@@ -125,6 +132,10 @@ class Signature:
     separate_by: tuple = ()
     lower: float = -math.inf
     upper: float = math.inf
+    note: str = ""
+    #: per level, the strength a line search ran this column's chord at (NaN: the probe's
+    #: first-order column; empty: none searched), :mod:`labkit.validation.linesearch`
+    searched: tuple = ()
 
     @property
     def noise_ratio(self) -> float:
@@ -155,6 +166,8 @@ class CandidateResult:
     plausible: bool = True
     cv_explained: float = math.nan
     significant: bool = True
+    #: where a re-fit starts each level (:meth:`Diagnosis.strengths`)
+    start: np.ndarray | None = None
 
     def as_row(self) -> dict:
         one = len(self.levels) == 1
@@ -217,15 +230,21 @@ class Diagnosis:
         raise KeyError(name)
 
     def strengths(self) -> dict:
-        """Fitted strength of every candidate: name -> value, or name -> {level: value} for
-        a per-level candidate (where ``ModelFile.with_effect`` starts it)."""
+        """Where a re-fit starts every candidate (``ModelFile.with_effect``): name -> value,
+        or name -> {level: value} for a per-level candidate.
+
+        The fitted strength, except on a level where it is a straight-line extrapolation
+        beyond :data:`EXTRAPOLATION_RATIO` offsets of the point its column was run at, or
+        outside the bounds: there the better of "off" and that point for the level's rows
+        (a per-plate friction the linear fit trades against the calibrated friction would
+        otherwise start a re-fit on a slipping bed)."""
         out: dict = {}
         for c in self.ranking:
+            v = c.strength if c.start is None else c.start
             if c.levels == (None,):
-                out[c.name] = float(c.strength[0])
+                out[c.name] = float(v[0])
             else:
-                out[c.name] = {str(lv): float(v) for lv, v in zip(c.levels, c.strength,
-                                                                  strict=True)}
+                out[c.name] = {str(lv): float(x) for lv, x in zip(c.levels, v, strict=True)}
         return out
 
     def to_dict(self) -> dict:
@@ -403,6 +422,7 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
         seps.update(separators)
     results = []
     projected = {}
+    reach = {}
     for s in signatures:
         sw = np.asarray(s.matrix, float).reshape(n, -1) / sig[:, None]
         a = proj(sw)
@@ -413,12 +433,26 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
         if s.separate_by:
             seps[s.name] = tuple(s.separate_by)
         used = np.any(np.abs(a) > 1e-12 * max(norm_raw, 1e-300), axis=0)
+        reach[s.name] = a
         beta = np.zeros(k)
         cov = np.full((k, k), np.inf)
         if used.any() and ident > 1e-9:
             au = a[:, used]
             bu, *_ = np.linalg.lstsq(au, r_perp, rcond=1e-10)
             beta[used] = bu
+            at_end = _searched_to_bound(s, beta, used)
+            # a level held at its bound cannot reproduce another candidate's fit
+            reach[s.name] = a[:, ~at_end]
+            if at_end.any():
+                # a level searched up to a bound of its range that would go on past it
+                # stands at that bound (the best point run), the others are fitted
+                beta[at_end] = np.where(s.off + beta[at_end] < s.lower, s.lower,
+                                        s.upper) - s.off
+                rest = used & ~at_end
+                if rest.any():
+                    br, *_ = np.linalg.lstsq(a[:, rest], r_perp - a[:, at_end] @ beta[at_end],
+                                             rcond=1e-10)
+                    beta[rest] = br
             res = r_perp - a @ beta
             chi2_c = float(res @ res)
             dof_c = n - p - int(used.sum())
@@ -443,6 +477,7 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
         chi2_noise = float(np.sum(left**2 / var_c))
         p_after = float(stats.chi2.sf(chi2_noise, max(dof_c, 1)))
         strength = s.off + beta
+        start = _start(s, strength, r, sig, n)
         lo_i, hi_i = strength - tq * se, strength + tq * se
         plausible = bool(np.all((hi_i >= s.lower) & (lo_i <= s.upper)))
         # an interval that holds the "off" value on every level cannot tell the effect
@@ -459,6 +494,8 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
                     + _vary(seps.get(s.name, ()), covariates))
         elif s.noise_ratio > 0.5:
             note = "signature noisy (raise probe strength or seeds)"
+        if s.note:
+            note = "; ".join(x for x in (note, s.note) if x)
         cv = cross_validated_explained(rw, jac / sig[:, None], sw[:, used]) \
             if used.any() and ident > 1e-9 else math.nan
         results.append(CandidateResult(
@@ -466,7 +503,7 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
             strength_lo=lo_i, strength_hi=hi_i, beta_se=se, plausible=plausible,
             explained=float(explained), delta_bic=float(dbic), chi2_after=chi2_c,
             p_after=p_after, identifiability=ident, noise_ratio=float(s.noise_ratio),
-            note=note, cv_explained=float(cv), significant=significant))
+            note=note, cv_explained=float(cv), significant=significant, start=start))
     results.sort(key=lambda c: (not c.plausible or c.identifiability < IDENTIFIABLE_MIN,
                                 c.delta_bic))
     results = [CandidateResult(**{**c.__dict__, "rank": i + 1}) for i, c in enumerate(results)]
@@ -480,7 +517,7 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
         if nf == 0:
             continue
         for b in names[i + 1:]:
-            qb = _orth(projected[b])
+            qb = _orth(reach[b])
             if qb.shape[1] == 0:
                 continue
             cos = float(np.linalg.norm(qb.T @ fitted)) / nf
@@ -556,6 +593,42 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
                      follows=follows, message=msg, association=tuple(assoc_base))
 
 
+def _start(s: Signature, strength: np.ndarray, r: np.ndarray, sig: np.ndarray,
+           n: int) -> np.ndarray:
+    """Per level, where a re-fit starts (:meth:`Diagnosis.strengths`)."""
+    mat = np.asarray(s.matrix, float).reshape(n, -1)
+    out = np.array(strength, float)
+    searched = np.asarray(s.searched, float) if len(s.searched) == out.size else \
+        np.full(out.size, np.nan)
+    for k in range(out.size):
+        ref = searched[k] if math.isfinite(searched[k]) else s.probe
+        beta = out[k] - s.off
+        inside = s.lower <= out[k] <= s.upper
+        if inside and abs(beta) <= EXTRAPOLATION_RATIO * abs(ref - s.off):
+            continue
+        rows = np.abs(mat[:, k]) > 0
+        at_ref = mat[rows, k] * (ref - s.off)
+        w = 1.0 / sig[rows] ** 2
+        better_ref = np.sum(w * (r[rows] - at_ref) ** 2) < np.sum(w * r[rows] ** 2)
+        out[k] = ref if better_ref else s.off
+    return np.clip(out, s.lower, s.upper)
+
+
+def _searched_to_bound(s: Signature, beta: np.ndarray, used: np.ndarray) -> np.ndarray:
+    """Levels whose chord a line search ran at a bound of the candidate's range and whose
+    fitted strength lies beyond that bound."""
+    k = beta.size
+    if len(s.searched) != k:
+        return np.zeros(k, bool)
+    at = np.asarray(s.searched, float)
+    strength = s.off + beta
+    tol = 1e-9 * max(1.0, abs(s.lower) if math.isfinite(s.lower) else 1.0,
+                     abs(s.upper) if math.isfinite(s.upper) else 1.0)
+    low = np.isfinite(at) & (np.abs(at - s.lower) <= tol) & (strength < s.lower)
+    high = np.isfinite(at) & (np.abs(at - s.upper) <= tol) & (strength > s.upper)
+    return used & (low | high)
+
+
 def _off(signatures, name):
     for s in signatures:
         if s.name == name:
@@ -602,6 +675,19 @@ def _vary(conds, covariates) -> str:
     return f"; vary {', '.join(conds)} to see it" if conds else ""
 
 
+def off_values(c: Candidate, param, theta: np.ndarray, model: ModelFile) -> np.ndarray:
+    """Each row's value of candidate ``c``'s parameter without the effect, at ``theta``: its
+    ``off`` number, or the value of the parameter ``off`` names."""
+    cfgs = param.configs(theta)
+    if not isinstance(c.off, str):
+        return np.full(len(cfgs), float(c.off))
+    try:
+        return np.array([float(cfg[c.off]) for cfg in cfgs])
+    except KeyError:
+        raise InputError(f"candidate '{c.name}': off = '{c.off}' is not a parameter set in "
+                         "the model", file=model.source, field="candidates.off") from None
+
+
 def measure_signatures(predict: Predictor, model: ModelFile, table: MeasurementTable,
                        calibration: Calibration, *,
                        seeds: Sequence[int] | None = None,
@@ -639,10 +725,7 @@ def measure_signatures(predict: Predictor, model: ModelFile, table: MeasurementT
                 cfg.update(c.enable)
                 cfg[c.param] = probe
             on = np.asarray(predict(cfgs, list(seeds)), float)
-            if isinstance(c.off, str):
-                off_v = np.array([float(cfg[c.off]) for cfg in param.configs(theta)])
-            else:
-                off_v = np.full(len(cfgs), float(c.off))
+            off_v = off_values(c, param, theta, model)
             # a probe whose change is lost in the seed scatter gives a random signature:
             # move it twice as far from "off" (within the bounds) and run again
             wider = np.clip(off_v + 2.0 * (probe - off_v), c.lower, c.upper)
@@ -651,16 +734,7 @@ def measure_signatures(predict: Predictor, model: ModelFile, table: MeasurementT
                     or shift_detectable(diff.mean(axis=1), shift_se(diff, noise_se))):
                 break
             probe = float(wider[0])
-        if isinstance(c.off, str):
-            base_cfgs = param.configs(theta)
-            try:
-                off_i = np.array([float(cfg[c.off]) for cfg in base_cfgs])
-            except KeyError:
-                raise InputError(f"candidate '{c.name}': off = '{c.off}' is not a parameter "
-                                 "set in the model", file=model.source,
-                                 field="candidates.off") from None
-        else:
-            off_i = np.full(len(cfgs), float(c.off))
+        off_i = off_values(c, param, theta, model)
         if np.any(off_i == probe):
             raise InputError(f"candidate '{c.name}': probe {probe} equals its off value",
                              file=model.source, field="candidates.probe")

@@ -256,6 +256,9 @@ LM_TRIES = 4
 #: beyond this many steps, and never further than LINE_SEARCH_MAX steps.
 LINE_SEARCH_MIN = 1.3
 LINE_SEARCH_MAX = 4.0
+#: A step shorter than ``tol`` finite-difference steps ends the fit only when it lowered
+#: chi-square by less than this (noise units).
+SMALL_STEP_GAIN = 1.0
 
 
 def shift_se(diff: np.ndarray, noise_se: float | None = None) -> float | None:
@@ -342,6 +345,38 @@ def _jacobian(predict, param, theta, runs0, seeds, noise_se=None):
     return jac, jse, count
 
 
+def _coordinate_step(predict, param, theta, runs, js, rw, seeds, chi2, chi2_of):
+    """One parameter's own Gauss-Newton step, run on the rows it acts on only: the
+    parameters in order of the chi-square their step alone is expected to remove (at
+    least one unit), each tried at its full and half step; the first that lowers chi-square
+    is taken. Returns ``(theta, runs, chi2, sigma, runs_done)`` or None."""
+    col = np.sum(js * js, axis=0)
+    g = js.T @ rw
+    expect = np.where(col > 0, g * g / np.where(col > 0, col, 1.0), 0.0)
+    done = 0
+    for j in np.argsort(-expect):
+        if expect[j] < 1.0:
+            break
+        rows = np.flatnonzero(param.masks[j])
+        for frac in (1.0, 0.5):
+            t = theta.copy()
+            t[j] = theta[j] + frac * g[j] / col[j] * param.step[j]
+            t = param.clip(t)
+            if t[j] == theta[j]:
+                break
+            try:
+                part = evaluate(predict, param, t, seeds, rows=rows)
+            except ComputationError:
+                continue
+            done += part.size
+            trial = runs.copy()
+            trial[rows] = part
+            chi2_t, sig_t = chi2_of(trial)
+            if chi2_t < chi2 - 1e-9:
+                return t, trial, chi2_t, sig_t, done
+    return None
+
+
 def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
               seeds: Sequence[int] | None = None, max_iter: int = 6,
               model_sd_deg: float | None = None, tol: float = 0.05) -> Calibration:
@@ -385,9 +420,10 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
     step, a line search tries the step length that minimises the residuals' secant (the
     residual taken linear in the length between the start and the step) when that lies
     beyond ``LINE_SEARCH_MIN`` steps (a first-order step runs short where the response
-    flattens). The fit reports ``converged`` when a step changes the parameters or
-    chi-square by less than ``tol``, or when no trial step lowers chi-square and the
-    linearised model expects less than one unit of gain; otherwise it says why it stopped.
+    flattens). The fit reports ``converged`` when a step lowers chi-square by less than
+    ``tol``, or changes the parameters by less than ``tol`` and chi-square by less than
+    :data:`SMALL_STEP_GAIN`, or when no trial step lowers chi-square and the linearised
+    model expects less than one unit of gain; otherwise it says why it stopped.
     """
     seeds = tuple(model.seeds if seeds is None else seeds)
     param = Parameterization.build(model, table)
@@ -457,6 +493,16 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
             # three near-identical steps
             lam = max(lam * 10.0, 1.0)
         if not accepted:
+            # the joint step failed; one parameter at a time, each on its own rows, may
+            # still go down (a per-plate friction on a slipping bed, where the joint step's
+            # other components are what the noise rejects)
+            moved = _coordinate_step(predict, param, theta, runs, js, rw, seeds, chi2, chi2_of)
+            if moved is not None:
+                theta, runs, chi2, sig, cnt = moved
+                n_runs += cnt
+                path.append(chi2)
+                lam = 1e-3
+                continue
             # no trial lowered chi-square: a minimum only if the linearised model expects
             # no real gain either (less than one unit of chi-square, the noise's scale)
             d_gn = np.linalg.lstsq(jtj, g, rcond=1e-12)[0]
@@ -495,7 +541,9 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
         gain = chi2 - chi2_new
         theta, runs, chi2, sig = t_new, runs_new, chi2_new, sig_new
         path.append(chi2)
-        if small or gain < tol:
+        # a short step that still lowers chi-square by a unit or more is a steep response
+        # (a slipping bed), not a minimum: go on
+        if gain < tol or (small and gain < SMALL_STEP_GAIN):
             converged = True
             break
     if p and not converged and not stopped_early:

@@ -14,6 +14,7 @@ import pandas as pd
 
 from labkit.validation.diagnose import Diagnosis, Signature, diagnose, measure_signatures
 from labkit.validation.fit import Calibration, Predictor, calibrate, metrics
+from labkit.validation.linesearch import refine_signatures
 from labkit.validation.measurements import MeasurementTable
 from labkit.validation.modelfile import ModelFile
 
@@ -80,12 +81,14 @@ def add_effects(model: ModelFile, names: Sequence[str], starts: dict | None = No
 #: Most Gauss-Newton steps of a calibration on the users' path (``labkit validate`` and
 #: ``labkit diagnose --max-iter``); the randomized benchmark takes the same by default.
 MAX_ITER = 6
+#: Rounds of line searches of the diagnosis's strengths (``validate(refine=True)``).
+REFINE_ROUNDS = 2
 
 
 def validate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
              run_diagnosis: bool = True, seeds: Sequence[int] | None = None,
              max_iter: int = MAX_ITER, model_sd_deg: float | None = None,
-             signatures_at: str = "calibrated") -> Validation:
+             signatures_at: str = "calibrated", refine: bool = True) -> Validation:
     """Calibrate ``model`` on ``table``, then (optionally) diagnose its residuals.
 
     The effects already switched on are ``model.added`` plus whatever the model file set;
@@ -94,7 +97,8 @@ def validate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
     model file's start values: the same runs for every data set on one design, so a store
     serves them once). A calibrated parameter left on a bound by the residual
     (:meth:`Calibration.at_bound`) is not projected out in the diagnosis: it cannot absorb
-    any more.
+    any more. ``refine`` searches a candidate's strength where its first-order estimate
+    extrapolates far beyond the probe (:func:`labkit.validation.linesearch.refine_signatures`).
     """
     if signatures_at not in ("calibrated", "start"):
         raise ValueError("signatures_at must be 'calibrated' or 'start'")
@@ -110,6 +114,17 @@ def validate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
         free = ~cal.at_bound()
         diag = diagnose(cal.residual, cal.sigma_total, cal.jacobian[:, free], sigs,
                         table.conditions())
+        for _ in range(REFINE_ROUNDS if refine else 0):
+            # where a first-order strength is extrapolated far beyond its probe, search it
+            # (labkit.validation.linesearch) and diagnose again on the searched chords; a
+            # second round for levels the first round's chords moved in turn
+            sigs2, notes = refine_signatures(predict, model, table, cal, sigs, diag,
+                                             cal.jacobian[:, free], seeds=seeds, theta=at)
+            if not notes:
+                break
+            sigs = sigs2
+            diag = diagnose(cal.residual, cal.sigma_total, cal.jacobian[:, free], sigs,
+                            table.conditions())
     return Validation(table=table, model=model, calibration=cal,
                       metrics=metrics(table.y, cal.predicted), diagnosis=diag,
                       signatures=tuple(sigs), effects=tuple(model.added))

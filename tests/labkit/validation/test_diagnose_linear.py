@@ -239,3 +239,22 @@ def test_a_row_alone_at_its_level_does_not_sink_the_cross_validation():
     # generalised cross-validation: residual sums of squares 470.86 (rank 1) and 70.895
     # (rank 4) over (1 - p/8)^2: 1 - (70.895 / 0.25) / (470.86 / 0.765625) = 0.5389
     assert cross_validated_explained(rw, jw, aw) == pytest.approx(0.5389, abs=1e-4)
+
+
+def test_a_re_fit_starts_an_extrapolated_level_where_a_run_supports_it():
+    # two levels probed at 1 (off 0): level 0 fitted at 0.4 (inside the probe), level 1 at
+    # 3 (three probe offsets out, a straight-line extrapolation no run confirmed). The
+    # re-fit starts level 0 at 0.4 and level 1 at the better of off and the probe for its
+    # rows: the probe moves them by +X, towards their residual of +3 X, so the probe
+    lab = np.array([0, 0, 0, 0, 1, 1, 1, 1])
+    s = np.zeros((N, 2))
+    s[lab == 0, 0] = X[lab == 0]
+    s[lab == 1, 1] = X[lab == 1]
+    r = s @ np.array([0.4, 3.0])
+    d = diagnose(r, np.full(N, 0.5), np.zeros((N, 0)), [sig("base", s)])
+    assert d.ranking[0].strength == pytest.approx([0.4, 3.0], abs=1e-9)
+    assert d.strengths()["base"] == {"0": pytest.approx(0.4), "1": pytest.approx(1.0)}
+    # at -3 the probe moves the rows away from their residual (-3 X): off is the start
+    d2 = diagnose(s @ np.array([0.4, -3.0]), np.full(N, 0.5), np.zeros((N, 0)),
+                  [sig("base", s)])
+    assert d2.strengths()["base"] == {"0": pytest.approx(0.4), "1": pytest.approx(0.0)}

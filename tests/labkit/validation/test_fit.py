@@ -229,3 +229,59 @@ def test_a_fit_that_cannot_step_while_a_gain_is_expected_is_not_converged():
     assert any("no trial step lowered it" in w for w in cal.warnings)
     # and it does not also claim to have run out of steps
     assert not any("steps before converging" in w for w in cal.warnings)
+
+
+def test_a_joint_step_that_fails_on_one_level_still_moves_the_other(monkeypatch):
+    # sand A is linear (truth 0.74); sand B (rows 400-600 mm, truth 0.31) gives +50 deg at
+    # every point but its start 0.3 and finite-difference point 0.35, so every joint step,
+    # which moves B towards 0.31, fails there. Sand A's own step, run on its rows alone, is
+    # taken instead, and B stays at its start: its 0.1 deg residual on 3 rows is worth
+    # 3 x (0.1 / 0.5)^2 = 0.12 of chi-square, less than the one unit a step must promise
+    def half_spiky(configs, seeds):
+        out = []
+        for c in configs:
+            mu, h = c["friction"], c["drop_height_mm"]
+            a = 20 + 10 * mu + 3 * h / 100
+            if h >= 400 and min(abs(mu - 0.3), abs(mu - 0.35)) > 1e-9:
+                a += 50.0
+            out.append([a for _ in seeds])
+        return np.array(out)
+
+    h = (100, 200, 300, 400, 500, 600)
+    t = table(np.array([0.74, 0.74, 0.74, 0.31, 0.31, 0.31]), h=h)
+    m = ModelFile.from_dict({**MODEL, "calibrate": [{**MODEL["calibrate"][0], "per": "sand"}]})
+    cal = calibrate(half_spiky, m, t, max_iter=6)
+    assert cal.labels == ("friction[A]", "friction[B]")
+    assert cal.theta[0] == pytest.approx(0.74, abs=1e-3)
+    assert cal.theta[1] == pytest.approx(0.3)
+    assert cal.chi2 == pytest.approx(0.12, abs=1e-3)
+    assert cal.converged
+    # without the single-parameter step the fit does not leave the start
+    import labkit.validation.fit as fit
+
+    monkeypatch.setattr(fit, "_coordinate_step", lambda *a, **k: None)
+    stuck = calibrate(half_spiky, m, t, max_iter=6)
+    assert stuck.theta[0] == pytest.approx(0.3) and not stuck.converged
+
+
+def test_a_short_step_that_still_gains_does_not_end_the_fit(monkeypatch):
+    # angle = 20 + 400 x + 400000 x^2 with x = mu - 0.3 (a steep, bending response), truth
+    # x = 0.004 (28 deg). The forward difference over the 0.05 step reads
+    # (400 x 0.05 + 400000 x 0.0025) / 0.05 = 20400 deg per unit from the start, so the
+    # first step is 8 / 20400 = 0.0004 (0.0016 after the line search): shorter than
+    # tol x step = 0.0025, yet it removed 370 units of chi-square and more are left
+    def steep(configs, seeds):
+        return np.array([[20 + 400 * (c["friction"] - 0.3) + 4e5 * (c["friction"] - 0.3)**2
+                          for _ in seeds] for c in configs])
+    t = MeasurementTable.from_frame(pd.DataFrame({"sand": ["A"] * 4, "repose_deg": [28.0] * 4}))
+    m = ModelFile.from_dict({"seeds": [0], "calibrate": [
+        {"name": "friction", "start": 0.3, "step": 0.05, "lower": 0.0, "upper": 2.0}]})
+    cal = calibrate(steep, m, t, max_iter=12)
+    assert cal.theta[0] == pytest.approx(0.304, abs=1e-4)        # measured 0.303985
+    assert cal.chi2 < 2.0
+    import labkit.validation.fit as fit
+
+    # ending at the first short step, as before: 0.30157, chi2 653
+    monkeypatch.setattr(fit, "SMALL_STEP_GAIN", math.inf)
+    short = calibrate(steep, m, t, max_iter=12)
+    assert short.theta[0] == pytest.approx(0.30157, abs=1e-4) and short.chi2 > 600
