@@ -151,6 +151,25 @@ def colourless_piles(n, first_seed=500, sand="Grey"):
     return errs, fails
 
 
+def piles(args):
+    """Print each --pile-sands sand's pile figures: measured, largest and mean flank error,
+    and the seeds over 1 deg or not measured."""
+    for sand in (args.pile_sands.split(",") if args.piles else ()):
+        errs, fails = colourless_piles(args.piles, args.pile_seed, sand)
+        print(f"{sand.lower()} sand piles on a cluttered wall (seeds {args.pile_seed}-"
+              f"{args.pile_seed + args.piles - 1}): {len(errs)} of {args.piles} measured, "
+              f"largest flank error {max(errs, default=float('nan')):.2f} deg, mean "
+              f"{np.mean(errs) if errs else float('nan'):.2f}, over 1 deg "
+              f"{sum(e > 1 for e in errs)}")
+        measured = [s for s in range(args.pile_seed, args.pile_seed + args.piles)
+                    if not any(f.startswith(f"seed {s}:") for f in fails)]
+        over = [f"{s} ({e:.2f})" for s, e in zip(measured, errs, strict=True) if e > 1]
+        if over:
+            print(f"    over 1 deg: {', '.join(over)}")
+        for f in fails:
+            print(f"    not measured: {f}")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--photos", type=int, default=4)
@@ -161,7 +180,12 @@ def main():
     ap.add_argument("--pile-seed", type=int, default=500, help="first pile photo's seed")
     ap.add_argument("--pile-sands", default="Grey",
                     help="comma list of " + ", ".join(COLOURLESS_SANDS))
+    ap.add_argument("--piles-only", action="store_true",
+                    help="measure only the pile photos (no coins, no synthetic grains)")
     args = ap.parse_args()
+    if args.piles_only:
+        piles(args)
+        return
     from skimage import data
 
     ref = coins_reference(data.coins())
@@ -191,15 +215,7 @@ def main():
                   f"{np.abs(eR).max():.4f} | S mean|err| {np.abs(eS).mean():.4f} worst "
                   f"{np.abs(eS).max():.4f} | {t_meas / max(n_meas, 1) * 1000:.0f} ms/grain"
                   f" | photos with a warning {warn}/{args.photos}")
-    for sand in (args.pile_sands.split(",") if args.piles else ()):
-        errs, fails = colourless_piles(args.piles, args.pile_seed, sand)
-        print(f"{sand.lower()} sand piles on a cluttered wall (seeds {args.pile_seed}-"
-              f"{args.pile_seed + args.piles - 1}): {len(errs)} of {args.piles} measured, "
-              f"largest flank error {max(errs, default=float('nan')):.2f} deg, mean "
-              f"{np.mean(errs) if errs else float('nan'):.2f}, over 1 deg "
-              f"{sum(e > 1 for e in errs)}")
-        for f in fails:
-            print(f"    not measured: {f}")
+    piles(args)
     print(f"rerun: PYTHONPATH=. taskset -c 1 python benchmarks/shape_real_photos.py "
           f"--photos {args.photos} --seed {args.seed}"
           + (f" --piles {args.piles} --pile-seed {args.pile_seed} --pile-sands "

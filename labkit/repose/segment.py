@@ -449,7 +449,7 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
                           f"plate ({why})", file=source)
     _, name, (score, area, mask, bbox) = best
     if name in ("speckled", "textured"):
-        mask = _snap_to_levels(mask, lum, above)
+        mask = _snap_to_levels(mask, lum, above, resid=resid)
         rr, cc = np.nonzero(mask)
         bbox = (int(rr.min()), int(cc.min()), int(rr.max()) + 1, int(cc.max()) + 1)
         area = int(mask.sum())
@@ -460,17 +460,39 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
 #: Band (px) either side of a texture mask's outline re-read on the brightness by
 #: :func:`_snap_to_levels`, and the window (Gaussian sigma, px) of its local levels.
 SNAP_BAND_PX, SNAP_LEVEL_SIGMA_PX = 6, 12.0
+#: Speckle check of :func:`_snap_to_levels`: the window (Gaussian sigma, px) of the fine
+#: speckle, the least ratio of the sand's speckle to the background's for the check to
+#: act, and the fraction of the way from the background's level to the sand's below which
+#: a pixel is smooth (not sand). Project choices: at sigma 2 px the sand's fine speckle
+#: falls below a quarter of the way for under 0.3 % of a grey or white sand's pixels, and
+#: a straight edge's smoothed step crosses a quarter of the way 0.67 sigma outside it, so
+#: the check stays off a correctly snapped edge.
+SNAP_SPECKLE_SIGMA_PX, SNAP_SPECKLE_RATIO, SNAP_SPECKLE_FRACTION = 2.0, 2.0, 0.25
+#: Least standard deviation of the brightness (0-255) over the background ring, within
+#: the level window, for the speckle check to act: half :data:`REFINE_MIN_CONTRAST`. A
+#: ring of one level (a plain wall) leaves the outline to the brightness: on the
+#: plain-wall photos of ``tests/labkit/repose/test_qa_photos.py`` an ungated check cut
+#: patches of a sand whose speckle is blotchy (mean flank error 0.29 -> 0.35 deg).
+SNAP_RING_SPREAD = 7.5
 
 
-def _snap_to_levels(mask, lum, above):
+def _snap_to_levels(mask, lum, above, resid=None):
     """A texture mask's outline moved to where the brightness crosses half-way between
     the sand just inside and the background just outside, wherever the two differ by at
     least :data:`REFINE_MIN_CONTRAST`; elsewhere (clutter as bright as the sand touching
-    it) the texture outline stays.
+    it) the texture outline stays. With ``resid`` (the grain-scale speckle, grey levels
+    per pixel), pixels of the band as smooth as the background are then dropped wherever
+    the sand's speckle stands out from the background's (:data:`SNAP_SPECKLE_RATIO`) and
+    the background ring is not of one brightness (:data:`SNAP_RING_SPREAD`: clutter
+    within reach of the outline).
 
     A texture is averaged over a window, so its mask's edge lies up to a window outside
     the sand where the sand meets a contrasting background (its grain-rough rim is
-    texture too) - further than :func:`refine_outline` searches.
+    texture too) - further than :func:`refine_outline` searches. Where a strip of wall as
+    bright as the sand lies between the sand and a contrasting clutter item (a cable or a
+    box edge parallel to the flank), the strip is nearer the sand's brightness than the
+    background ring's (which the clutter darkens or brightens), so the brightness takes it
+    for sand; the strip is smooth, which the speckle at a 2 px window resolves.
     """
     import cv2
     from scipy import ndimage
@@ -483,9 +505,9 @@ def _snap_to_levels(mask, lum, above):
     ring = ((cv2.dilate(grown, disc) > 0) & (grown == 0) & above).astype(np.float32)
     band = (grown > 0) & (inner == 0) & above
 
-    def level(w):
+    def level(w, img=lum):
         den = cv2.GaussianBlur(w, (0, 0), SNAP_LEVEL_SIGMA_PX)
-        num = cv2.GaussianBlur(lum * w, (0, 0), SNAP_LEVEL_SIGMA_PX)
+        num = cv2.GaussianBlur(img * w, (0, 0), SNAP_LEVEL_SIGMA_PX)
         return num / np.maximum(den, 1e-6), den
 
     sand, ws = level(inner)
@@ -493,6 +515,18 @@ def _snap_to_levels(mask, lum, above):
     ok = band & (ws > 0.02) & (wb > 0.02) & (np.abs(sand - back) >= REFINE_MIN_CONTRAST)
     out = mask.copy()
     out[ok] = np.abs(lum[ok] - sand[ok]) < np.abs(lum[ok] - back[ok])
+    if resid is not None:
+        w = above.astype(np.float32)
+        fine = cv2.GaussianBlur(resid * w, (0, 0), SNAP_SPECKLE_SIGMA_PX) / np.maximum(
+            cv2.GaussianBlur(w, (0, 0), SNAP_SPECKLE_SIGMA_PX), 1e-3)
+        s_in, _ = level(inner, fine)
+        s_out, _ = level(ring, fine)
+        back2, _ = level(ring, lum * lum)
+        mixed = np.sqrt(np.clip(back2 - back * back, 0.0, None)) >= SNAP_RING_SPREAD
+        smooth = band & (ws > 0.02) & (wb > 0.02) & mixed & (
+            s_in >= SNAP_SPECKLE_RATIO * s_out) & (
+            fine < s_out + SNAP_SPECKLE_FRACTION * (s_in - s_out))
+        out[smooth] = False
     lab, n = ndimage.label(out)
     if n > 1:
         keep = np.bincount(lab[mask & (inner > 0)], minlength=n + 1)

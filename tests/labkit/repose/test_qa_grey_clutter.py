@@ -80,3 +80,26 @@ def test_black_pile_with_a_coloured_disc_behind_its_flank_is_measured(black_sand
     assert r.inputs["segmentation"] == "darker, one colour"
     assert r.left_deg == pytest.approx(truth["left_deg"], abs=1.0)
     assert r.right_deg == pytest.approx(truth["right_deg"], abs=1.0)
+
+
+def test_wall_strip_between_flank_and_clutter_is_not_taken_for_sand(grey_sand):
+    # seed 633: a dark maroon box lies a few px above the lower left flank, with a strip of
+    # wall as bright as the sand between them, and a navy triangle stands behind the upper
+    # flank. The brightness snap took the strip for sand (the background ring is darkened
+    # by the box): -1.75 deg on the left before the speckle check; measured -0.88 / +0.20
+    # deg off the drawn 22.09 / 23.19 with it
+    img, truth = _photo(633)
+    r = measure_photo(img, source="grey.png").result
+    assert r.inputs["segmentation"] == "speckled"
+    assert r.left_deg == pytest.approx(truth["left_deg"], abs=1.0)
+    assert r.right_deg == pytest.approx(truth["right_deg"], abs=1.0)
+
+
+def test_black_pile_with_a_dark_box_behind_its_toe_is_measured(black_sand):
+    # seed 532: a near-black box, as dark as the sand, stands behind the lower left flank;
+    # the speckle mask spread 7 px into it (-1.74 deg before the speckle check); measured
+    # -0.48 / +0.01 deg off the drawn 24.13 / 22.49
+    img, truth = _photo(532, "Black")
+    r = measure_photo(img, source="black.png").result
+    assert r.left_deg == pytest.approx(truth["left_deg"], abs=1.0)
+    assert r.right_deg == pytest.approx(truth["right_deg"], abs=1.0)
