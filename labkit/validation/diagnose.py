@@ -143,6 +143,26 @@ class Signature:
         s = float(np.linalg.norm(self.matrix))
         return float(np.linalg.norm(self.se)) / s if s > 0 else math.inf
 
+    def references(self) -> np.ndarray:
+        """Per level, the strength its column was run at: a line search's point, or the
+        probe."""
+        k = len(self.levels)
+        at = np.asarray(self.searched, float) if len(self.searched) == k else np.full(k, np.nan)
+        return np.where(np.isfinite(at), at, float(self.probe))
+
+    def extrapolated(self, strength: np.ndarray, off=None) -> np.ndarray:
+        """Per level, whether ``strength`` is a straight-line extrapolation: outside the
+        bounds, or further from "off" (``off``, default :attr:`off`; one value per level
+        or one for all) than :data:`EXTRAPOLATION_RATIO` offsets of the point its column
+        was run at."""
+        off = np.broadcast_to(np.asarray(self.off if off is None else off, float),
+                              (len(self.levels),))
+        strength = np.asarray(strength, float)
+        d_ref = self.references() - off
+        outside = (strength < self.lower) | (strength > self.upper)
+        far = np.abs(strength - off) > EXTRAPOLATION_RATIO * np.abs(d_ref)
+        return (d_ref != 0) & (outside | far)
+
 
 @dataclass(frozen=True)
 class CandidateResult:
@@ -422,7 +442,7 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
         seps.update(separators)
     results = []
     projected = {}
-    reach = {}
+    held = {}
     for s in signatures:
         sw = np.asarray(s.matrix, float).reshape(n, -1) / sig[:, None]
         a = proj(sw)
@@ -433,16 +453,14 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
         if s.separate_by:
             seps[s.name] = tuple(s.separate_by)
         used = np.any(np.abs(a) > 1e-12 * max(norm_raw, 1e-300), axis=0)
-        reach[s.name] = a
+        held[s.name] = np.zeros(k, bool)
         beta = np.zeros(k)
         cov = np.full((k, k), np.inf)
         if used.any() and ident > 1e-9:
             au = a[:, used]
             bu, *_ = np.linalg.lstsq(au, r_perp, rcond=1e-10)
             beta[used] = bu
-            at_end = _searched_to_bound(s, beta, used)
-            # a level held at its bound cannot reproduce another candidate's fit
-            reach[s.name] = a[:, ~at_end]
+            at_end = held[s.name] = _searched_to_bound(s, beta, used)
             if at_end.any():
                 # a level searched up to a bound of its range that would go on past it
                 # stands at that bound (the best point run), the others are fitted
@@ -517,7 +535,8 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
         if nf == 0:
             continue
         for b in names[i + 1:]:
-            qb = _orth(reach[b])
+            # a level held at its bound cannot reproduce another candidate's fit
+            qb = _orth(projected[b][:, ~held[b]])
             if qb.shape[1] == 0:
                 continue
             cos = float(np.linalg.norm(qb.T @ fitted)) / nf
@@ -598,14 +617,9 @@ def _start(s: Signature, strength: np.ndarray, r: np.ndarray, sig: np.ndarray,
     """Per level, where a re-fit starts (:meth:`Diagnosis.strengths`)."""
     mat = np.asarray(s.matrix, float).reshape(n, -1)
     out = np.array(strength, float)
-    searched = np.asarray(s.searched, float) if len(s.searched) == out.size else \
-        np.full(out.size, np.nan)
-    for k in range(out.size):
-        ref = searched[k] if math.isfinite(searched[k]) else s.probe
-        beta = out[k] - s.off
-        inside = s.lower <= out[k] <= s.upper
-        if inside and abs(beta) <= EXTRAPOLATION_RATIO * abs(ref - s.off):
-            continue
+    refs = s.references()
+    for k in np.flatnonzero(s.extrapolated(out)):
+        ref = refs[k]
         rows = np.abs(mat[:, k]) > 0
         at_ref = mat[rows, k] * (ref - s.off)
         w = 1.0 / sig[rows] ** 2

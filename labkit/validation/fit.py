@@ -345,13 +345,13 @@ def _jacobian(predict, param, theta, runs0, seeds, noise_se=None):
     return jac, jse, count
 
 
-def _coordinate_step(predict, param, theta, runs, js, rw, seeds, chi2, chi2_of):
+def _coordinate_step(predict, param, theta, runs, js, g, seeds, chi2, chi2_of):
     """One parameter's own Gauss-Newton step, run on the rows it acts on only: the
     parameters in order of the chi-square their step alone is expected to remove (at
     least one unit), each tried at its full and half step; the first that lowers chi-square
-    is taken. Returns ``(theta, runs, chi2, sigma, runs_done)`` or None."""
+    is taken. ``js`` is the weighted Jacobian in step units and ``g = js^T r``. Returns
+    ``(theta, runs, chi2, sigma, runs_done)`` or None."""
     col = np.sum(js * js, axis=0)
-    g = js.T @ rw
     expect = np.where(col > 0, g * g / np.where(col > 0, col, 1.0), 0.0)
     done = 0
     for j in np.argsort(-expect):
@@ -496,7 +496,8 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
             # the joint step failed; one parameter at a time, each on its own rows, may
             # still go down (a per-plate friction on a slipping bed, where the joint step's
             # other components are what the noise rejects)
-            moved = _coordinate_step(predict, param, theta, runs, js, rw, seeds, chi2, chi2_of)
+            moved = _coordinate_step(predict, param, theta, runs, js, g, seeds, chi2,
+                                     chi2_of)
             if moved is not None:
                 theta, runs, chi2, sig, cnt = moved
                 n_runs += cnt

@@ -157,17 +157,12 @@ def refine_signatures(predict: Predictor, model: ModelFile, table: MeasurementTa
         lo, hi = _range(sig, offs)
         # each level's column is the straight line through "off" and its reference point:
         # the probe, or where an earlier search ran its chord
-        ref = [float(sig.searched[k]) if len(sig.searched) == mat.shape[1]
-               and math.isfinite(sig.searched[k]) else float(sig.probe)
-               for k in range(mat.shape[1])]
-        need = []
-        for k, m in enumerate(masks):
-            s_k = float(cr.strength[k])
-            d_probe = float(np.mean(ref[k] - offs[m])) if m.any() else 0.0
-            beta = s_k - float(np.mean(offs[m])) if m.any() else 0.0
-            if m.any() and d_probe != 0 and (not lo <= s_k <= hi
-                                             or abs(beta) > REFINE_RATIO * abs(d_probe)):
-                need.append(k)
+        ref = [float(x) for x in sig.references()]
+        level_off = [float(np.mean(offs[m])) for m in masks]
+        # outside the searched range too: an unbounded side is cut at eight probe offsets
+        strength = np.asarray(cr.strength, float)
+        beyond = ((strength < lo) | (strength > hi)) & (np.asarray(ref) != level_off)
+        need = list(np.flatnonzero(sig.extrapolated(strength, level_off) | beyond))
         if not need:
             out.append(sig)
             continue
@@ -223,7 +218,8 @@ def refine_signatures(predict: Predictor, model: ModelFile, table: MeasurementTa
         new_mat = mat.copy()
         new_se = np.asarray(sig.se, float).reshape(n, -1).copy()
         moved = []
-        searched = [r_k if r_k != sig.probe else math.nan for r_k in ref]
+        searched = (list(sig.searched) if len(sig.searched) == mat.shape[1]
+                    else [math.nan] * mat.shape[1])
         for k in need:
             m = masks[k]
             s_b, d = _best_point(pts[k], target[m], w[m])

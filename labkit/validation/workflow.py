@@ -111,20 +111,19 @@ def validate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
         sigs = measure_signatures(predict, model, table, cal, seeds=seeds, theta=at)
         # a parameter stuck on a bound by the residual cannot absorb a signature along its
         # sensitivity, so it is left out of the projection
-        free = ~cal.at_bound()
-        diag = diagnose(cal.residual, cal.sigma_total, cal.jacobian[:, free], sigs,
-                        table.conditions())
+        jac = cal.jacobian[:, ~cal.at_bound()]
+        conditions = table.conditions()
+        diag = diagnose(cal.residual, cal.sigma_total, jac, sigs, conditions)
         for _ in range(REFINE_ROUNDS if refine else 0):
             # where a first-order strength is extrapolated far beyond its probe, search it
             # (labkit.validation.linesearch) and diagnose again on the searched chords; a
             # second round for levels the first round's chords moved in turn
-            sigs2, notes = refine_signatures(predict, model, table, cal, sigs, diag,
-                                             cal.jacobian[:, free], seeds=seeds, theta=at)
+            sigs2, notes = refine_signatures(predict, model, table, cal, sigs, diag, jac,
+                                             seeds=seeds, theta=at)
             if not notes:
                 break
             sigs = sigs2
-            diag = diagnose(cal.residual, cal.sigma_total, cal.jacobian[:, free], sigs,
-                            table.conditions())
+            diag = diagnose(cal.residual, cal.sigma_total, jac, sigs, conditions)
     return Validation(table=table, model=model, calibration=cal,
                       metrics=metrics(table.y, cal.predicted), diagnosis=diag,
                       signatures=tuple(sigs), effects=tuple(model.added))
