@@ -130,10 +130,13 @@ def run(args) -> int:
     # a model file written by an earlier step (model_used.toml) already lists its added
     # effects: the step is named by all of them
     effects = list(model.added)
+    # the model file's own starts: where a second fit starts if the warm one does not
+    # converge (workflow.second_start)
+    restart = model.start_values()
     model = model.with_start(warm)
     predict = make_predictor(args)
     result = validate(predict, model, table, run_diagnosis=not args.no_diagnose,
-                      seeds=_seeds(args.seeds), max_iter=args.max_iter)
+                      seeds=_seeds(args.seeds), max_iter=args.max_iter, restart=restart)
     summ = result.summary()
     steps = record_step(out, history_step(result, effects), th)
     extra = {"measurements": args.measurements, "model": args.model}

@@ -267,12 +267,17 @@ def _validation(ctx, upstream, workdir, diagnose: bool, exclude=(), *, effects=(
     mpath = write_csv(workdir / "measurements.csv", meas)
     table = read_measurements(mpath, repeatability_deg=ctx.study.repeatability_deg)
     model = ModelFile.from_dict(study_model(ctx, upstream, sands), source="study model")
+    restart = None
     if effects:
-        model = add_effects(model, effects, starts).with_start(warm or {})
+        model = add_effects(model, effects, starts)
+        # the study model's own starts: where a second fit starts if the warm one does not
+        # converge (workflow.second_start)
+        restart = model.start_values()
+        model = model.with_start(warm or {})
     write_model(model, workdir / "model.toml")
     predict = dem_predictor(store=ctx.store, scheduler=ctx.scheduler, progress=True)
     res = validate(predict, model, table, run_diagnosis=diagnose,
-                   max_iter=max_iter or _settings(ctx)["max_iter"])
+                   max_iter=max_iter or _settings(ctx)["max_iter"], restart=restart)
     return res, predict, left_out
 
 

@@ -350,7 +350,8 @@ def _coordinate_step(predict, param, theta, runs, js, g, seeds, chi2, chi2_of):
     parameters in order of the chi-square their step alone is expected to remove (at
     least one unit), each tried at its full and half step; the first that lowers chi-square
     is taken. ``js`` is the weighted Jacobian in step units and ``g = js^T r``. Returns
-    ``(theta, runs, chi2, sigma, runs_done)`` or None."""
+    ``((theta, runs, chi2, sigma) or None, runs_done)``: the runs of trials that failed
+    count too."""
     col = np.sum(js * js, axis=0)
     expect = np.where(col > 0, g * g / np.where(col > 0, col, 1.0), 0.0)
     done = 0
@@ -373,8 +374,8 @@ def _coordinate_step(predict, param, theta, runs, js, g, seeds, chi2, chi2_of):
             trial[rows] = part
             chi2_t, sig_t = chi2_of(trial)
             if chi2_t < chi2 - 1e-9:
-                return t, trial, chi2_t, sig_t, done
-    return None
+                return (t, trial, chi2_t, sig_t), done
+    return None, done
 
 
 def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
@@ -496,11 +497,11 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
             # the joint step failed; one parameter at a time, each on its own rows, may
             # still go down (a per-plate friction on a slipping bed, where the joint step's
             # other components are what the noise rejects)
-            moved = _coordinate_step(predict, param, theta, runs, js, g, seeds, chi2,
-                                     chi2_of)
+            moved, cnt = _coordinate_step(predict, param, theta, runs, js, g, seeds, chi2,
+                                          chi2_of)
+            n_runs += cnt
             if moved is not None:
-                theta, runs, chi2, sig, cnt = moved
-                n_runs += cnt
+                theta, runs, chi2, sig = moved
                 path.append(chi2)
                 lam = 1e-3
                 continue

@@ -158,9 +158,10 @@ def run_hidden(predict, model: ModelFile, design: pd.DataFrame, case: HiddenCase
         cr = d.result(case.hidden)
         diag = d.strengths()[case.hidden]
         m2 = add_effects(model, [case.hidden], {case.hidden: diag})
+        restart = m2.start_values()
         m2 = m2.with_start(res.calibration.warm_start_values())
         after = validate(predict, m2, table, seeds=seeds, max_iter=after_iter,
-                         run_diagnosis=False)
+                         run_diagnosis=False, restart=restart)
         p = after.calibration.params
         se = dict(zip(after.calibration.labels, after.calibration.se.tolist(), strict=True))
         if cr.levels == (None,):

@@ -320,6 +320,12 @@ class ModelFile:
                        candidates=tuple(x for x in self.candidates if x.name != name),
                        added=self.added + (name,))
 
+    def start_values(self) -> dict:
+        """The calibrated parameters' starts, as :meth:`with_start` takes them (name ->
+        number, or name -> {label: number})."""
+        return {p.name: (dict(p.start) if isinstance(p.start, dict) else float(p.start))
+                for p in self.calibrate}
+
     def with_start(self, values: dict) -> ModelFile:
         """A copy whose calibrated parameters start at ``values`` (name -> number, or
         name -> {label: number} for per-column parameters)."""

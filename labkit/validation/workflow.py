@@ -7,7 +7,7 @@ predictor, so the same workflow runs on the DEM or on any other model.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
@@ -18,7 +18,8 @@ from labkit.validation.linesearch import refine_signatures
 from labkit.validation.measurements import MeasurementTable
 from labkit.validation.modelfile import ModelFile
 
-__all__ = ["Validation", "validate", "DISAGREE_K", "add_effects", "EffectLoop", "effect_loop"]
+__all__ = ["Validation", "validate", "DISAGREE_K", "add_effects", "EffectLoop", "effect_loop",
+           "second_start"]
 
 #: A row disagrees when |measured - predicted| exceeds this many combined standard
 #: uncertainties (measurement sd and the standard error of the seed mean): 2 ~ 95 %.
@@ -88,7 +89,8 @@ REFINE_ROUNDS = 2
 def validate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
              run_diagnosis: bool = True, seeds: Sequence[int] | None = None,
              max_iter: int = MAX_ITER, model_sd_deg: float | None = None,
-             signatures_at: str = "calibrated", refine: bool = True) -> Validation:
+             signatures_at: str = "calibrated", refine: bool = True,
+             restart: dict | None = None) -> Validation:
     """Calibrate ``model`` on ``table``, then (optionally) diagnose its residuals.
 
     The effects already switched on are ``model.added`` plus whatever the model file set;
@@ -99,11 +101,17 @@ def validate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
     (:meth:`Calibration.at_bound`) is not projected out in the diagnosis: it cannot absorb
     any more. ``refine`` searches a candidate's strength where its first-order estimate
     extrapolates far beyond the probe (:func:`labkit.validation.linesearch.refine_signatures`).
+    ``restart`` (start values as :meth:`ModelFile.with_start` takes them; the re-fits with
+    an added effect pass the base model's own starts) is where a second calibration starts
+    when the first does not converge (:func:`second_start`).
     """
     if signatures_at not in ("calibrated", "start"):
         raise ValueError("signatures_at must be 'calibrated' or 'start'")
     cal = calibrate(predict, model, table, seeds=seeds, max_iter=max_iter,
                     model_sd_deg=model_sd_deg)
+    if restart:
+        cal = second_start(predict, model, table, cal, restart, seeds=seeds,
+                           max_iter=max_iter, model_sd_deg=model_sd_deg)
     diag = None
     sigs: list[Signature] = []
     if run_diagnosis:
@@ -127,6 +135,43 @@ def validate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
     return Validation(table=table, model=model, calibration=cal,
                       metrics=metrics(table.y, cal.predicted), diagnosis=diag,
                       signatures=tuple(sigs), effects=tuple(model.added))
+
+
+def second_start(predict: Predictor, model: ModelFile, table: MeasurementTable,
+                 cal: Calibration, restart: dict, *, seeds: Sequence[int] | None = None,
+                 max_iter: int = MAX_ITER, model_sd_deg: float | None = None) -> Calibration:
+    """Calibrate again from ``restart`` when ``cal`` did not converge; keep the lower
+    chi-square, and say which in its warnings.
+
+    Why: a re-fit with an added effect starts the other parameters where the base model's
+    fit left them, and that fit has often pushed them where they stand in for the missing
+    effect (in the randomized benchmark's seed 4 R15 and seed 5 R2, cohesion hidden, the
+    drum grains' friction at 0.96 and 0.91 where the truth's is 0.51 and 0.61). There the
+    angle barely follows
+    friction, the joint step's linear model is wrong, and the fit stalls far above a point
+    it could reach: from the base model's start (friction 0.4), seed 4 R15 ended at chi2
+    5.1 with cohesion 0.0047 (truth 0.0058) against 24.7 and 0.0012 from the warm start.
+    The second fit costs as many runs again, so it runs only when the first did not
+    converge, and not when ``restart`` changes nothing.
+    """
+    if cal.converged:
+        return cal
+    alt = model.with_start(restart)
+    if alt.start_values() == model.start_values():
+        return cal
+    cal2 = calibrate(predict, alt, table, seeds=seeds, max_iter=max_iter,
+                     model_sd_deg=model_sd_deg)
+
+    def where(m):
+        return ", ".join(f"{k}={v:.4g}" for k, v in m.start_values().items()
+                         if not isinstance(v, dict) and k in restart)
+
+    keep, other = (cal2, cal) if cal2.chi2 < cal.chi2 else (cal, cal2)
+    note = (f"the fit from {where(model)} ended at chi2 {cal.chi2:.1f} unconverged; a second "
+            f"fit from {where(alt)} ended at chi2 {cal2.chi2:.1f}: "
+            + ("kept" if keep is cal2 else "not kept"))
+    return replace(keep, warnings=tuple(keep.warnings) + (note,),
+                   n_runs=keep.n_runs + other.n_runs)
 
 
 @dataclass(frozen=True)

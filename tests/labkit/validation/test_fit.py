@@ -259,7 +259,7 @@ def test_a_joint_step_that_fails_on_one_level_still_moves_the_other(monkeypatch)
     # without the single-parameter step the fit does not leave the start
     import labkit.validation.fit as fit
 
-    monkeypatch.setattr(fit, "_coordinate_step", lambda *a, **k: None)
+    monkeypatch.setattr(fit, "_coordinate_step", lambda *a, **k: (None, 0))
     stuck = calibrate(half_spiky, m, t, max_iter=6)
     assert stuck.theta[0] == pytest.approx(0.3) and not stuck.converged
 
