@@ -361,8 +361,12 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
     tried once more with only the pixels within :data:`CHROMA_TOL` (or
     :data:`CHROMA_SPREAD_K` robust spreads) of their median CIELAB chroma where they meet the
     plate ("brighter, one colour", "darker, one colour"): a colourless sand has one chroma,
-    and coloured clutter touching a flank is cut away. The outline is then refined on the
-    colours as for the colour segmentation.
+    and coloured clutter touching a flank is cut away. A texture candidate's outline is
+    snapped to the brightness (:func:`_snap_to_levels`); then, whichever candidate won,
+    regions joined to the pile that are unlike its sand (another chroma, another
+    brightness, no grain speckle) are dropped and bites that hold its specks are filled
+    (:func:`_drop_unlike`). The outline is then refined on the colours as for the colour
+    segmentation.
     """
     import cv2
 
@@ -450,11 +454,222 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
     _, name, (score, area, mask, bbox) = best
     if name in ("speckled", "textured"):
         mask = _snap_to_levels(mask, lum, above, resid=resid)
+    # after the snap: the brightness takes a textured sand's dark grains at the rim for
+    # background where the wall is only a little darker, and clutter of the sand's
+    # brightness for sand; the speckle and the chroma tell both apart
+    clean = _drop_unlike(mask, rgb, raw, above, base)
+    if clean is not None:
+        mask = clean[0]
+    if clean is not None or name in ("speckled", "textured"):
         rr, cc = np.nonzero(mask)
         bbox = (int(rr.min()), int(cc.min()), int(rr.max()) + 1, int(cc.max()) + 1)
         area = int(mask.sum())
     soft = cv2.GaussianBlur(mask.astype(np.float32), (0, 0), 1.0)
     return Silhouette(mask=mask, soft=soft, bbox=bbox, area_px=area, method=name)
+
+
+#: Clean-up of a chosen colour-free mask (:func:`_drop_unlike`): the window (Gaussian
+#: sigma, px) over which the density of grain specks is counted, the least ratio of the
+#: sand's median speck density to the background ring's for the speckle to be used (an
+#: out-of-focus photo has none), and the opening (disc diameter, px) that keeps only
+#: smooth regions wider than the density's noise and the rim's wobble. Project choices:
+#: a window of sigma 4 px holds about 200 pixels; on the renderer's black sand (seed 822)
+#: the sand's median density is 0.12 and its 5th percentile 0.055, the ring's median
+#: 0.024 (grey and white sands: 0.32-0.37 against 0.06).
+UNLIKE_SIGMA_PX, UNLIKE_MIN_RATIO, UNLIKE_OPEN_PX = 4.0, 3.0, 9
+#: Opening (disc diameter, px) of the pixels of another chroma: the chroma is read per
+#: pixel (not over a window), so a cable a few pixels wide is dropped too.
+UNLIKE_CHROMA_OPEN_PX = 3
+#: Opening (disc diameter, px) of the pixels outside the sand's brightness range (wider
+#: than the one or two mixed pixels of a sharp rim).
+UNLIKE_BRIGHT_OPEN_PX = 5
+#: Opening (disc diameter, px) of a bite that holds the specks where the density resolves
+#: the sand's edge (elsewhere :data:`UNLIKE_OPEN_PX`).
+UNLIKE_ADD_OPEN_PX = 7
+#: Percentiles of the sand's brightness (over the mask's interior, Gaussian sigma 1.5 px)
+#: outside which, by more than :data:`REFINE_MIN_CONTRAST`, a pixel is not sand: dropped
+#: from the mask, never added to it.
+UNLIKE_LUM_PERCENTILES = (1.0, 99.0)
+#: A speck is a pixel whose residual from a 3 x 3 median exceeds this multiple of the mean
+#: of the background ring's smallest three quarters of residuals. For Gaussian noise that
+#: mean is 0.515 of the residual's standard deviation, so the cut is 2.58 of them (1 % of
+#: pure noise's pixels are specks), whatever else (a patch of sand, a clutter edge) holds
+#: up to a quarter of the ring.
+UNLIKE_SPECK_K = 5.0
+
+
+def _rings(mask, above, b=None):
+    """(inner, ring): the mask eroded by ``b`` px (default :data:`SNAP_BAND_PX`) and the
+    ``b``-px ring just outside the mask grown by ``b`` px (the sand and the background
+    next to the outline)."""
+    import cv2
+
+    b = SNAP_BAND_PX if b is None else b
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * b + 1, 2 * b + 1))
+    m8 = mask.astype(np.uint8)
+    inner = cv2.erode(m8, disc) > 0
+    grown = cv2.dilate(m8, disc)
+    ring = (cv2.dilate(grown, disc) > 0) & (grown == 0) & above
+    return inner, ring
+
+
+def _unlike_colour(rgb, inner):
+    """(far, chroma, sand's chroma): pixels whose CIELAB chroma (a*, b*) is far from the
+    sand's (the median over ``inner``), more than :data:`CHROMA_TOL` or
+    :data:`CHROMA_SPREAD_K` robust spreads of the sand's own."""
+    import cv2
+
+    lab = cv2.cvtColor(np.clip(rgb, 0, 255).astype(np.uint8), cv2.COLOR_RGB2LAB)
+    chroma = cv2.GaussianBlur(lab[..., 1:].astype(np.float32), (0, 0), 1.5)
+    c = chroma[inner]
+    med = np.median(c, axis=0)
+    spread = 1.4826 * float(np.median(np.hypot(*(c - med).T)))
+    tol = max(CHROMA_TOL, CHROMA_SPREAD_K * spread)
+    far = np.hypot(chroma[..., 0] - med[0], chroma[..., 1] - med[1]) > tol
+    return far, chroma, med
+
+
+def _nearer_clutter(drop, chroma, med, region):
+    """Pixels of ``region`` near ``drop`` whose chroma is nearer the dropped clutter's
+    local chroma (a window of :data:`SNAP_LEVEL_SIGMA_PX`) than the sand's ``med``.
+
+    A chroma tolerance is crossed where a blurred edge is a few tenths clutter, a pixel or
+    two inside the sand; the nearer of the two chromas is crossed half-way, at the edge.
+    """
+    import cv2
+
+    w = drop.astype(np.float32)
+    den = cv2.GaussianBlur(w, (0, 0), SNAP_LEVEL_SIGMA_PX)
+    loc = np.stack([cv2.GaussianBlur(chroma[..., k] * w, (0, 0), SNAP_LEVEL_SIGMA_PX)
+                    for k in (0, 1)], axis=-1) / np.maximum(den, 1e-6)[..., None]
+    near = (cv2.dilate(drop.astype(np.uint8), cv2.getStructuringElement(
+        cv2.MORPH_ELLIPSE, (2 * SNAP_BAND_PX + 1,) * 2)) > 0) & region & (den > 0.02)
+    d_sand = np.hypot(chroma[..., 0] - med[0], chroma[..., 1] - med[1])
+    d_clut = np.hypot(chroma[..., 0] - loc[..., 0], chroma[..., 1] - loc[..., 1])
+    return near & (d_clut < d_sand)
+
+
+def _speck_density(raw, above, ring):
+    """Density (0-1) of grain specks over a window of :data:`UNLIKE_SIGMA_PX`: pixels whose
+    residual from a 3 x 3 median exceeds the background ring's noise
+    (:data:`UNLIKE_SPECK_K`). Counting specks, not averaging the
+    residual, keeps a dark sand's few strong specks apart from the sensor noise that a
+    smooth box or cable carries (on a black sand the mean residual is only 1.5x the
+    noise's)."""
+    import cv2
+
+    d = np.abs(raw - cv2.medianBlur(raw, 3))
+    dr = d[ring]
+    t = UNLIKE_SPECK_K * float(dr[dr <= np.percentile(dr, 75)].mean())
+    w = above.astype(np.float32)
+    sp = ((d > t) & above).astype(np.float32)
+    return cv2.GaussianBlur(sp, (0, 0), UNLIKE_SIGMA_PX) / np.maximum(
+        cv2.GaussianBlur(w, (0, 0), UNLIKE_SIGMA_PX), 1e-3)
+
+
+def _drop_unlike(mask, rgb, raw, above, base):
+    """``(mask, dropped)``: the chosen mask without the regions unlike its sand and with the
+    bites out of it that hold the sand's specks, and the pixels dropped; None when nothing
+    changes or the result is no longer pile-shaped (:func:`_shape_score`).
+
+    A colour-free candidate joins whatever touches the pile at the sand's brightness or
+    texture: a maroon disc or a green cable as dark as a black sand, a bright patch of wall
+    beside a white one, a strip of wall that a texture window closed in between a flank
+    and a box; and the brightness snap takes a coarse sand's dark grains at the rim for
+    background where the wall is only a little darker. A colourless sand has one chroma,
+    one brightness range and a grain speckle; clutter has another chroma, another
+    brightness, or none of the speckle. Dropped: regions of another chroma
+    (:func:`_unlike_colour`, wider than :data:`UNLIKE_CHROMA_OPEN_PX`, cut where the chroma
+    is nearer the clutter's), of a brightness outside the sand's
+    (:data:`UNLIKE_LUM_PERCENTILES`, wider than :data:`UNLIKE_BRIGHT_OPEN_PX`: the rim's
+    mixed pixels are narrower) and smooth regions (:func:`_smooth_regions`). Added: bites
+    that hold the specks (:func:`_speck_bites`).
+    """
+    import cv2
+
+    inner, ring = _rings(mask, above)
+    if inner.sum() < 500 or ring.sum() < 500:
+        return None
+    far, chroma, med = _unlike_colour(rgb, inner)
+    lum = cv2.GaussianBlur(raw, (0, 0), 1.5)
+    lo, hi = np.percentile(lum[inner], UNLIKE_LUM_PERCENTILES)
+    # with the refinement's least contrast as a margin: a coarse sand's darkest grains
+    # lie below its 1st percentile in patches wider than the opening
+    own = (lum >= lo - REFINE_MIN_CONTRAST) & (lum <= hi + REFINE_MIN_CONTRAST)
+    coloured = _opened(mask & far, UNLIKE_CHROMA_OPEN_PX)
+    if coloured.any():
+        coloured = _nearer_clutter(coloured, chroma, med, mask)
+    drop = coloured | _opened(mask & ~own, UNLIKE_BRIGHT_OPEN_PX)
+    add = np.zeros_like(mask)
+    dens = _speck_density(raw, above, ring)
+    d_s, d_b = float(np.median(dens[inner])), max(float(np.median(dens[ring])), 1e-3)
+    if d_s >= UNLIKE_MIN_RATIO * d_b:
+        drop |= _smooth_regions(mask, dens, d_s, d_b)
+        add = _speck_bites(mask, dens, d_s, d_b, inner, above & ~far & own)
+    if not drop.any() and not add.any():
+        return None
+    out = _largest_on((mask | add) & ~drop, inner)
+    if out is None or not _shape_score(out, base)[0]:
+        return None
+    return out, drop
+
+
+def _opened(m, size):
+    """Opening of a bool mask by a disc of ``size`` px: only regions wider than it."""
+    import cv2
+
+    kern = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+    return cv2.morphologyEx(m.astype(np.uint8), cv2.MORPH_OPEN, kern) > 0
+
+
+def _smooth_regions(mask, dens, d_s, d_b):
+    """Regions of ``mask`` wider than :data:`UNLIKE_OPEN_PX` whose speck density is below
+    the geometric mean of the sand's ``d_s`` and the background's ``d_b``, grown by up to
+    a window over the pixels below half of ``d_s``: the window blurs the density across a
+    smooth region's edge, which lies where it is half-way."""
+    import cv2
+
+    drop = _opened(mask & (dens < np.sqrt(d_s * d_b)), UNLIKE_OPEN_PX)
+    if not drop.any():
+        return drop
+    r = int(round(UNLIKE_SIGMA_PX))
+    grow = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1,) * 2)
+    return drop | ((cv2.dilate(drop.astype(np.uint8), grow) > 0) & (dens < 0.5 * d_s) & mask)
+
+
+def _speck_bites(mask, dens, d_s, d_b, inner, allowed):
+    """Pixels next to ``mask`` (within two snap bands) that hold the sand's specks: a bite
+    out of a flank where the sand's grains are coarse (its 3 x 3 residual is weak inside
+    a grain, so the speckle window loses it) or darker than the sand's mean (the
+    brightness snap gives it to a wall a little darker). Regions over the geometric mean
+    of the densities, wider than :data:`UNLIKE_ADD_OPEN_PX` where the density resolves
+    the sand's edge (its 5th percentile over the sand above half its median) and than
+    :data:`UNLIKE_OPEN_PX` where not (a black sand's few specks a window), cut at half
+    the sand's density. ``allowed``: pixels of the sand's chroma and brightness (a rough,
+    high-contrast rim leaves median residuals on the background's side of it too)."""
+    import cv2
+
+    near = cv2.dilate(mask.astype(np.uint8), cv2.getStructuringElement(
+        cv2.MORPH_ELLIPSE, (4 * SNAP_BAND_PX + 1,) * 2)) > 0
+    fine = np.percentile(dens[inner], 5) >= 0.5 * d_s
+    size = UNLIKE_ADD_OPEN_PX if fine else UNLIKE_OPEN_PX
+    add = _opened(near & ~mask & (dens >= np.sqrt(d_s * d_b)), size)
+    # the pixel tests after the opening: the sand's own darkest and brightest grains
+    # would riddle the region with holes that no disc fits between
+    return add & allowed & (dens >= 0.5 * d_s)
+
+
+def _largest_on(mask, ref):
+    """The component of ``mask`` that holds most of ``ref``, holes filled (None when
+    ``mask`` is empty)."""
+    from scipy import ndimage
+
+    lab, n = ndimage.label(mask)
+    if n == 0:
+        return None
+    keep = np.bincount(lab[ref], minlength=n + 1)
+    keep[0] = 0
+    return ndimage.binary_fill_holes(lab == int(np.argmax(keep)))
 
 
 #: Band (px) either side of a texture mask's outline re-read on the brightness by

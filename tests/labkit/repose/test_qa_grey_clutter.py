@@ -103,3 +103,30 @@ def test_black_pile_with_a_dark_box_behind_its_toe_is_measured(black_sand):
     r = measure_photo(img, source="black.png").result
     assert r.left_deg == pytest.approx(truth["left_deg"], abs=1.0)
     assert r.right_deg == pytest.approx(truth["right_deg"], abs=1.0)
+
+
+@pytest.fixture
+def white_sand(monkeypatch):
+    monkeypatch.setitem(synth.SAND_RGB, "White", (215, 215, 210))
+
+
+def test_dark_cable_along_a_black_flank_is_dropped(black_sand):
+    # seed 822: a dark green-grey cable, as dark as the sand, lies along the lower right
+    # flank; the darker candidate took it (-4.84 deg on the right). The cable has none of
+    # the sand's specks: measured -0.07 / -0.47 deg off the drawn 32.33 / 31.47
+    img, truth = _photo(822, "Black")
+    r = measure_photo(img, source="black.png").result
+    assert r.inputs["segmentation"] == "darker"
+    assert r.left_deg == pytest.approx(truth["left_deg"], abs=1.0)
+    assert r.right_deg == pytest.approx(truth["right_deg"], abs=1.0)
+
+
+def test_bright_patch_of_wall_beside_a_white_flank_is_dropped(white_sand):
+    # seed 811: a patch of wall lit above the brighter cut bulges out of the right flank
+    # (-1.97 deg); it is smooth and of the wall's tint: measured +0.02 / +0.30 deg off the
+    # drawn 39.69 / 40.13
+    img, truth = _photo(811, "White")
+    r = measure_photo(img, source="white.png").result
+    assert r.inputs["segmentation"] == "brighter"
+    assert r.left_deg == pytest.approx(truth["left_deg"], abs=1.0)
+    assert r.right_deg == pytest.approx(truth["right_deg"], abs=1.0)
