@@ -140,8 +140,8 @@ def validate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
 def second_start(predict: Predictor, model: ModelFile, table: MeasurementTable,
                  cal: Calibration, restart: dict, *, seeds: Sequence[int] | None = None,
                  max_iter: int = MAX_ITER, model_sd_deg: float | None = None) -> Calibration:
-    """Calibrate again from ``restart`` when ``cal`` did not converge; keep the lower
-    chi-square, and say which in its warnings.
+    """Calibrate again from ``restart`` when ``cal`` did not converge; keep the more likely
+    fit, and say which in its warnings.
 
     Why: a re-fit with an added effect starts the other parameters where the base model's
     fit left them, and that fit has often pushed them where they stand in for the missing
@@ -153,6 +153,13 @@ def second_start(predict: Predictor, model: ModelFile, table: MeasurementTable,
     5.1 with cohesion 0.0047 (truth 0.0058) against 24.7 and 0.0012 from the warm start.
     The second fit costs as many runs again, so it runs only when the first did not
     converge, and not when ``restart`` changes nothing.
+
+    The two are compared by the Gaussian -2 log-likelihood, ``chi2 + sum(ln sigma_i^2)``,
+    not by chi-square alone: each fit weighs its rows by its own seed scatter, and where the
+    runs scatter widely (a cohesion so strong the bed sticks and breaks away) chi-square is
+    small because the weights are, however far the angles lie. Seed 7 R5 of the benchmark:
+    a second fit at cohesion 0.070 (truth 0.0025) had the lower chi-square at 5.3 x the
+    noise in RMSE, against the first fit's 1.0 x.
     """
     if cal.converged:
         return cal
@@ -166,10 +173,14 @@ def second_start(predict: Predictor, model: ModelFile, table: MeasurementTable,
         return ", ".join(f"{k}={v:.4g}" for k, v in m.start_values().items()
                          if not isinstance(v, dict) and k in restart)
 
-    keep, other = (cal2, cal) if cal2.chi2 < cal.chi2 else (cal, cal2)
+    def nll(c):
+        return c.chi2 + float(np.sum(np.log(c.sigma_total ** 2)))
+
+    gain = nll(cal) - nll(cal2)
+    keep, other = (cal2, cal) if gain > 0 else (cal, cal2)
     note = (f"the fit from {where(model)} ended at chi2 {cal.chi2:.1f} unconverged; a second "
-            f"fit from {where(alt)} ended at chi2 {cal2.chi2:.1f}: "
-            + ("kept" if keep is cal2 else "not kept"))
+            f"fit from {where(alt)} ended at chi2 {cal2.chi2:.1f}, -2 log-likelihood "
+            f"{-gain:+.1f} against the first: " + ("kept" if keep is cal2 else "not kept"))
     return replace(keep, warnings=tuple(keep.warnings) + (note,),
                    n_runs=keep.n_runs + other.n_runs)
 

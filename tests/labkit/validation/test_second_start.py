@@ -106,3 +106,24 @@ def test_a_restart_equal_to_the_start_changes_nothing():
     cal = after.calibration
     same = second_start(flat_predict, model, after.table, cal, model.start_values())
     assert same is cal
+
+
+def test_a_second_fit_that_only_scatters_more_is_not_kept(monkeypatch):
+    # the second fit's rows lie as far off, but its runs scatter ten times as much: its
+    # chi-square is 100 times smaller, its -2 log-likelihood larger by n ln 100 - 0.99 chi2
+    # (8 rows: 36.8 - 0.99 chi2, positive for the stalled fit's chi2 below 37)
+    from dataclasses import replace
+
+    import labkit.validation.workflow as wf
+
+    _, after = refit(2.5, restart=False)
+    cal = replace(after.calibration, chi2=20.0)
+    noisy = replace(cal, chi2=cal.chi2 / 100.0, sigma_total=cal.sigma_total * 10.0)
+    monkeypatch.setattr(wf, "calibrate", lambda *a, **k: noisy)
+    model = add_effects(ModelFile.from_dict(MODEL), ["cohesion"], {"cohesion": 1.0})
+    kept = second_start(flat_predict, model.with_start({"friction": 1.1}), after.table, cal,
+                        model.start_values())
+    assert kept.chi2 == 20.0
+    assert kept.warnings[-1].endswith(": not kept")
+    gap = 8 * math.log(100.0) - 0.99 * 20.0
+    assert f"{gap:+.1f} against the first" in kept.warnings[-1]
