@@ -172,6 +172,9 @@ def print_summary(result, steps, files, stream=None, replaced=()) -> None:
       f"  chi2 {s['chi2']:.1f}/{s['dof']}  rows disagreeing: {s['n_disagree']}/{s['n']}\n")
     for lab, v in s["parameters"].items():
         w(f"  {lab:<40s} {v:.4g} +- {s['parameter_se'][lab]:.2g}\n")
+    # why the fit stopped where it did (unconverged, a bound, a second start kept or not)
+    for msg in result.calibration.warnings:
+        w(f"  fit: {msg}\n")
     w("steps:\n")
     for st in steps:
         w(f"  {st['step']}  {st['label']:<40s} RMSE {st['rmse_deg']:.2f} deg\n")

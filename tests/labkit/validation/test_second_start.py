@@ -127,3 +127,16 @@ def test_a_second_fit_that_only_scatters_more_is_not_kept(monkeypatch):
     assert kept.warnings[-1].endswith(": not kept")
     gap = 8 * math.log(100.0) - 0.99 * 20.0
     assert f"{gap:+.1f} against the first" in kept.warnings[-1]
+
+
+def test_the_command_line_summary_says_which_fit_was_kept():
+    import io
+
+    from labkit.cli.validate import print_summary
+
+    _, after = refit(2.5, restart=True)
+    buf = io.StringIO()
+    print_summary(after, [], {}, stream=buf)
+    lines = [ln for ln in buf.getvalue().splitlines() if ln.startswith("  fit: ")]
+    assert lines and lines[-1].endswith(": kept")
+    assert "second fit from friction=0.4" in lines[-1]
