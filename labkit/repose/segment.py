@@ -433,8 +433,7 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
         # box at its toe) joins a brightness candidate and spoils its shape; a colourless
         # sand has one chroma, so, as a last resort, each brightness candidate is tried
         # again without the pixels far from its own chroma at the plate
-        lab = cv2.cvtColor(np.clip(rgb, 0, 255).astype(np.uint8), cv2.COLOR_RGB2LAB)
-        chroma = cv2.GaussianBlur(lab[..., 1:].astype(np.float32), (0, 0), 1.5)
+        chroma = _chroma(rgb)
         for name in ("brighter", "darker"):
             one = _one_chroma(cands[name] & above, low, chroma) if name in cands else None
             if one is None:
@@ -499,9 +498,10 @@ UNLIKE_SPECK_K = 5.0
 
 
 def _rings(mask, above, b=None):
-    """(inner, ring): the mask eroded by ``b`` px (default :data:`SNAP_BAND_PX`) and the
-    ``b``-px ring just outside the mask grown by ``b`` px (the sand and the background
-    next to the outline)."""
+    """(inner, band, ring): the mask eroded by ``b`` px (default :data:`SNAP_BAND_PX`), the
+    band of ``b`` px either side of its outline above the plate, and the ``b``-px ring
+    just outside the mask grown by ``b`` px (the sand, the outline and the background next
+    to it)."""
     import cv2
 
     b = SNAP_BAND_PX if b is None else b
@@ -509,18 +509,24 @@ def _rings(mask, above, b=None):
     m8 = mask.astype(np.uint8)
     inner = cv2.erode(m8, disc) > 0
     grown = cv2.dilate(m8, disc)
+    band = (grown > 0) & ~inner & above
     ring = (cv2.dilate(grown, disc) > 0) & (grown == 0) & above
-    return inner, ring
+    return inner, band, ring
+
+
+def _chroma(rgb):
+    """CIELAB chroma (a*, b*) per pixel, smoothed over Gaussian sigma 1.5 px, (H, W, 2)."""
+    import cv2
+
+    lab = cv2.cvtColor(np.clip(rgb, 0, 255).astype(np.uint8), cv2.COLOR_RGB2LAB)
+    return cv2.GaussianBlur(lab[..., 1:].astype(np.float32), (0, 0), 1.5)
 
 
 def _unlike_colour(rgb, inner):
     """(far, chroma, sand's chroma): pixels whose CIELAB chroma (a*, b*) is far from the
     sand's (the median over ``inner``), more than :data:`CHROMA_TOL` or
     :data:`CHROMA_SPREAD_K` robust spreads of the sand's own."""
-    import cv2
-
-    lab = cv2.cvtColor(np.clip(rgb, 0, 255).astype(np.uint8), cv2.COLOR_RGB2LAB)
-    chroma = cv2.GaussianBlur(lab[..., 1:].astype(np.float32), (0, 0), 1.5)
+    chroma = _chroma(rgb)
     c = chroma[inner]
     med = np.median(c, axis=0)
     spread = 1.4826 * float(np.median(np.hypot(*(c - med).T)))
@@ -587,7 +593,7 @@ def _drop_unlike(mask, rgb, raw, above, base):
     """
     import cv2
 
-    inner, ring = _rings(mask, above)
+    inner, _, ring = _rings(mask, above)
     if inner.sum() < 500 or ring.sum() < 500:
         return None
     far, chroma, med = _unlike_colour(rgb, inner)
@@ -667,9 +673,15 @@ def _largest_on(mask, ref):
     lab, n = ndimage.label(mask)
     if n == 0:
         return None
+    return ndimage.binary_fill_holes(_component_holding(lab, n, ref))
+
+
+def _component_holding(lab, n, ref):
+    """The component of the labelled ``lab`` (``n`` components) that holds most of the
+    pixels of ``ref``."""
     keep = np.bincount(lab[ref], minlength=n + 1)
     keep[0] = 0
-    return ndimage.binary_fill_holes(lab == int(np.argmax(keep)))
+    return lab == int(np.argmax(keep))
 
 
 #: Band (px) either side of a texture mask's outline re-read on the brightness by
@@ -712,13 +724,9 @@ def _snap_to_levels(mask, lum, above, resid=None):
     import cv2
     from scipy import ndimage
 
-    b = SNAP_BAND_PX
-    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * b + 1, 2 * b + 1))
-    m8 = mask.astype(np.uint8)
-    inner = cv2.erode(m8, disc).astype(np.float32)
-    grown = cv2.dilate(m8, disc)
-    ring = ((cv2.dilate(grown, disc) > 0) & (grown == 0) & above).astype(np.float32)
-    band = (grown > 0) & (inner == 0) & above
+    inner_b, band, ring_b = _rings(mask, above)
+    inner = inner_b.astype(np.float32)
+    ring = ring_b.astype(np.float32)
 
     def level(w, img=lum):
         den = cv2.GaussianBlur(w, (0, 0), SNAP_LEVEL_SIGMA_PX)
@@ -744,9 +752,7 @@ def _snap_to_levels(mask, lum, above, resid=None):
         out[smooth] = False
     lab, n = ndimage.label(out)
     if n > 1:
-        keep = np.bincount(lab[mask & (inner > 0)], minlength=n + 1)
-        keep[0] = 0
-        out = lab == int(np.argmax(keep))
+        out = _component_holding(lab, n, mask & inner_b)
     return ndimage.binary_fill_holes(out)
 
 
