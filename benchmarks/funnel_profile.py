@@ -66,15 +66,15 @@ def parts(path: str) -> dict:
         # on copies: the timing must not move the saved state
         args = (sim._fx.copy(), sim._fy.copy(), sim._mz.copy(), b["x"].copy(), b["y"].copy(),
                 b["vx"].copy(), b["vy"].copy(), b["w"].copy(), b["th"].copy(), b["xref"],
-                b["yref"], c["cx"].copy(), c["cy"].copy(), c["cvx"].copy(), c["cvy"].copy(),
-                c["cw"].copy(), c["cth"].copy(), c["ccs"].copy(), c["csn"].copy(),
+                b["yref"], b["ih2"], c["cx"].copy(), c["cy"].copy(), c["cvx"].copy(),
+                c["cvy"].copy(), c["cw"].copy(), c["cth"].copy(), c["ccs"].copy(), c["csn"].copy(),
                 c["c_inv_m"], c["c_inv_I"], c["c_start"], c["c_count"], c["c_members"],
                 b["dx0"], b["dy0"], 0.0, 0.0, sim.local_damping, 0.0, 0, sim.n_clumps)
         out["clumps_us"] = 1e6 * best_time(integrate_clumps, *args)
     fargs = (sim._fx.copy(), sim._fy.copy(), sim._mz.copy(), b["x"].copy(), b["y"].copy(),
              b["vx"].copy(), b["vy"].copy(), b["w"].copy(), b["th"].copy(), b["inv_m"],
-             b["inv_I"], b["clump"], b["xref"], b["yref"], 0.0, 0.0, sim.local_damping, 0.0, 0,
-             sim.n_balls)
+             b["inv_I"], b["clump"], b["xref"], b["yref"], b["ih2"], 0.0, 0.0,
+             sim.local_damping, 0.0, 0, sim.n_balls)
     out["free_us"] = 1e6 * best_time(integrate_free, *fargs)
     sim.dt = 1e-13
     t0 = time.perf_counter()

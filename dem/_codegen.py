@@ -18,7 +18,8 @@ _TEMPLATE = '''\
 import math
 import numpy as np
 from numba import njit, prange
-from dem.neighbours import {build_pairs}, build_wall_pairs, pair_chunks, segment_point
+from dem.neighbours import {build_pairs}, build_wall_pairs_eff, ball_skins, pair_chunks
+from dem.neighbours import segment_point
 from dem.integration import integrate_clumps, integrate_free, move_walls
 from dem.contact_laws import {law} as normal_law
 {imports}
@@ -37,7 +38,7 @@ def _record_peak(status, chunk_peak):
 @njit(cache={cache}, parallel={parallel}, error_model="numpy")
 def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
               x, y, vx, vy, w, th, r, rchk, inv_m, inv_I, mb, mat, clump, m_el, I_el,
-              xref, yref, fx, fy, mz,
+              xref, yref, ih2, fx, fy, mz,
               cx, cy, cvx, cvy, cw, cth, ccs, csn, c_inv_m, c_inv_I, c_start, c_count,
               c_members,
               dx0, dy0,
@@ -49,6 +50,8 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
     C = fx.shape[0]
     nh = ph.shape[1]
     half_skin = 0.5 * skin
+    e_b = np.empty(n)
+    reach_b = np.empty(n)
     chunk_max = np.zeros(C)
     chunk_maxc = np.zeros(C)
     chunk_bad = np.zeros((C, 4))
@@ -59,8 +62,10 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
     for step in range(nsteps):
         # ---- neighbour lists: rebuilt only after enough displacement
         if need:
-            pi, pj, ph = {build_pairs}(x, y, r, clump, skin, pi, pj, ph{build_threads})
-            qi, qw, qh = build_wall_pairs(x, y, r, wax, way, wbx, wby, wact, skin, qi, qw, qh)
+            ball_skins(vx, vy, r, half_skin, dt, e_b, reach_b, ih2)
+            pi, pj, ph = {build_pairs}(x, y, e_b, clump, pi, pj, ph{build_threads})
+            qi, qw, qh = build_wall_pairs_eff(x, y, reach_b, wax, way, wbx, wby, wact, qi, qw,
+                                              qh)
             pair_chunks(ph, C, pbounds)
             for i in range(n):
                 xref[i] = x[i]
@@ -234,14 +239,15 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
         # ---- law of motion (eqs. 6.19-6.20): free balls per chunk, then clumps, then walls
         for c in prange(C):
             chunk_max[c] = integrate_free(fx, fy, mz, x, y, vx, vy, w, th, inv_m, inv_I,
-                                          clump, xref, yref, gx, gy, alpha, dt,
+                                          clump, xref, yref, ih2, gx, gy, alpha, dt,
                                           (n * c) // C, (n * (c + 1)) // C)
         dmaxc = 0.0
         if nc > 0:
             # a clump's members are its own: chunks of clumps run side by side
             for c in prange(C):
                 chunk_maxc[c] = integrate_clumps(fx, fy, mz, x, y, vx, vy, w, th, xref, yref,
-                                                 cx, cy, cvx, cvy, cw, cth, ccs, csn, c_inv_m,
+                                                 ih2, cx, cy, cvx, cvy, cw, cth, ccs, csn,
+                                                 c_inv_m,
                                                  c_inv_I, c_start, c_count, c_members, dx0,
                                                  dy0, gx, gy, alpha, dt, (nc * c) // C,
                                                  (nc * (c + 1)) // C)
@@ -260,9 +266,20 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
             status[1] = step
             _record_peak(status, chunk_peak)
             return pi, pj, ph, qi, qw, qh, done, rebuilds
-        dm = math.sqrt(dmaxc)
-        if dm > half_skin or dm + wmax > skin:
+        # dmaxc: the largest displacement in units of each ball's own share of the skin
+        if dmaxc > 1.0:
             need = True
+        elif wmax > 0.0:
+            # a wall moved: a ball-wall pair apart at the build is at least one skin apart
+            # (r + 2 h, h at least half the skin), so the largest ball travel plus the
+            # wall's must stay within it
+            dm = 0.0
+            for i in range(n):
+                ddx = x[i] - xref[i]
+                ddy = y[i] - yref[i]
+                dm = max(dm, ddx * ddx + ddy * ddy)
+            if math.sqrt(dm) + wmax > skin:
+                need = True
     if need:
         status[5] = 1.0
     _record_peak(status, chunk_peak)
@@ -373,7 +390,7 @@ def compose(law, effects, threads):
         imports="\n".join(imports),
         prange_line="" if parallel else "prange = range  # noqa: F811",
         # the candidate scan of a list build, three quarters of it, on every thread too
-        build_pairs="build_pairs_parallel" if parallel else "build_pairs",
+        build_pairs="build_pairs_parallel_eff" if parallel else "build_pairs_eff",
         build_threads=", C" if parallel else "",
         parallel=parallel,
         cache=cacheable,

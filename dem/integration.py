@@ -3,8 +3,9 @@
 Velocities live at half steps: ``v(t + dt/2) = v(t - dt/2) + (F(t)/m + g) dt``,
 ``x(t + dt) = x(t) + v(t + dt/2) dt``. PFC local damping replaces ``F`` by
 ``F - alpha |F| sign(v)`` per degree of freedom (gravity included in ``F``).
-Each function returns the largest squared displacement since the last list build (inf on NaN),
-which decides the next rebuild.
+Each function returns the largest squared displacement since the last list build in units of
+the ball's own share of the skin (``|x - x_ref|^2 / h^2``, :func:`dem.neighbours.ball_skins`;
+inf on NaN), which decides the next rebuild.
 """
 
 import math
@@ -16,7 +17,7 @@ from dem.contact_laws import sign
 
 
 @njit(cache=True)
-def integrate_free(fx, fy, mz, x, y, vx, vy, w, th, inv_m, inv_I, clump, xref, yref,
+def integrate_free(fx, fy, mz, x, y, vx, vy, w, th, inv_m, inv_I, clump, xref, yref, ih2,
                    gx, gy, alpha, dt, lo, hi):
     """Sum the chunk buffers of balls lo..hi-1, advance the free ones, keep member sums.
 
@@ -61,7 +62,7 @@ def integrate_free(fx, fy, mz, x, y, vx, vy, w, th, inv_m, inv_I, clump, xref, y
         th[i] += w[i] * dt
         ddx = x[i] - xref[i]
         ddy = y[i] - yref[i]
-        dd = ddx * ddx + ddy * ddy
+        dd = (ddx * ddx + ddy * ddy) * ih2[i]
         if dd > dmax or dd != dd:
             dmax = dd if dd == dd else np.inf
     return dmax
@@ -96,9 +97,9 @@ def rotate(c0, s0, dth):
 
 
 @njit(cache=True)
-def integrate_clumps(fx, fy, mz, x, y, vx, vy, w, th, xref, yref, cx, cy, cvx, cvy, cw, cth,
-                     ccs, csn, c_inv_m, c_inv_I, c_start, c_count, c_members, dx0, dy0, gx, gy,
-                     alpha, dt, lo, hi):
+def integrate_clumps(fx, fy, mz, x, y, vx, vy, w, th, xref, yref, ih2, cx, cy, cvx, cvy, cw,
+                     cth, ccs, csn, c_inv_m, c_inv_I, c_start, c_count, c_members, dx0, dy0, gx,
+                     gy, alpha, dt, lo, hi):
     """Advance rigid clumps lo..hi-1 from their members' summed forces (in ``fx[0]`` etc.,
     cleared once read).
 
@@ -175,7 +176,7 @@ def integrate_clumps(fx, fy, mz, x, y, vx, vy, w, th, xref, yref, cx, cy, cvx, c
             th[i] = thk
             ddx = xi - xref[i]
             ddy = yi - yref[i]
-            dd = ddx * ddx + ddy * ddy
+            dd = (ddx * ddx + ddy * ddy) * ih2[i]
             if dd > dmaxc:
                 dmaxc = dd
             elif dd != dd:

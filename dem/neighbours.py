@@ -1,11 +1,16 @@
 """Verlet neighbour lists built with a cell list (O(N)), with contact history carried over.
 
-A ball pair (i < j, half list) is listed when the gap between the disks is below ``skin``; a
-ball-wall pair when the ball's distance to the segment is below ``r + skin``. The step kernel
-rebuilds the lists only when a ball has moved more than ``skin / 2`` (or a ball plus a wall more
-than ``skin``) since the last build, so between builds no contact can be missed.
+Each ball has its own share ``h_i`` of the skin (:func:`ball_skins`: half the skin, more for a
+fast ball). A ball pair (i < j, half list) is listed when the gap between the disks is below
+``h_i + h_j``; a ball-wall pair when the ball's distance to the segment is below
+``r_i + 2 h_i``. The step kernel rebuilds the lists only when a ball has moved more than its
+``h_i`` (or, while walls move, a ball plus a wall more than the skin) since the last build, so
+between builds no contact can be missed. With every ``h_i`` half the skin this is the classic
+Verlet list (:func:`build_pairs`, :func:`build_wall_pairs`).
 Both lists are sorted by key (``i * n + j`` and ``i * nw + w``) so history is merged in O(n).
 """
+
+import math
 
 import numpy as np
 from numba import njit, prange
@@ -99,6 +104,37 @@ def _buckets(key, m, nb):
     return start, order
 
 
+#: A ball's share of the skin covers what it travels in this many steps at its speed at the
+#: list build (at least half the skin, at most :data:`SKIN_CAP` times that). With one skin
+#: for all, a 200 mm stream falling at up to 2 m/s set the rebuilds of the whole paper pour
+#: (one every 26 steps, a sixth of its time) while the heap and the hopper, most of the
+#: balls, had barely moved; a wider share for the fast balls lists a few more pairs in a
+#: sparse stream instead.
+SKIN_STEPS = 100.0
+SKIN_CAP = 4.0
+
+
+@njit(cache=True)
+def ball_skins(vx, vy, r, half_skin, dt, e, reach, ih2):
+    """Each ball's share of the skin ``h`` at a list build: ``e = r + h`` (its reach for
+    :func:`build_pairs_eff`), ``reach = r + 2 h`` (for :func:`build_wall_pairs_eff`) and
+    ``ih2 = 1 / h^2`` (the kernel rebuilds once ``|x - x_ref|^2 ih2 > 1`` for a ball).
+
+    ``h = clip(|v| dt SKIN_STEPS, half_skin, SKIN_CAP half_skin)``, m.
+    """
+    hmax = SKIN_CAP * half_skin
+    for i in range(r.shape[0]):
+        h = math.sqrt(vx[i] * vx[i] + vy[i] * vy[i]) * dt * SKIN_STEPS
+        if not h > half_skin:   # also a NaN speed: the kernel's checks report it
+            h = half_skin
+        elif h > hmax:
+            h = hmax
+        e[i] = r[i] + h
+        reach[i] = r[i] + 2.0 * h
+        # a zero skin (a user's) rebuilds after any move, as it did with one skin for all
+        ih2[i] = 1.0 / (h * h) if h > 0.0 else 1e300
+
+
 @njit(cache=True)
 def _grow(a, m, cap):
     """A copy of ``a[:m]`` in a new int64 array of length ``cap``."""
@@ -109,20 +145,20 @@ def _grow(a, m, cap):
 
 
 @njit(cache=True, inline="always")
-def _grid(x, y, r, clump, skin):
-    """Cells for :func:`build_pairs`: ``(xmin, ymin, cs, ncx, ncy, head, order, xs, ys, rs,
-    cl)``.
+def _grid(x, y, e, clump):
+    """Cells for :func:`build_pairs_eff`: ``(xmin, ymin, cs, ncx, ncy, head, order, xs, ys,
+    es, cl)``.
 
-    Cells are sized for a median ball (each pair is found from its larger ball, which
-    searches as many cells as its own reach ``2 r + skin`` needs). ``order`` lists the balls
-    cell by cell, ``head[c + 1]:head[c + 2]`` is cell c's slice of it, and ``xs, ys, rs``
-    are the balls' coordinates and radii copied in that order, so a row of cells is read
-    contiguously.
+    ``e`` is each ball's reach: its radius plus its share of the skin. Cells are sized for
+    a median reach (each pair is found from the ball of larger reach, which searches as
+    many cells as its own ``2 e`` needs). ``order`` lists the balls cell by cell,
+    ``head[c + 1]:head[c + 2]`` is cell c's slice of it, and ``xs, ys, es`` are the balls'
+    coordinates and reaches copied in that order, so a row of cells is read contiguously.
     """
     n = x.shape[0]
     xmin, xmax = _extent(x)
     ymin, ymax = _extent(y)
-    cs = 2.0 * _median(r) + skin
+    cs = 2.0 * _median(e)
     area = (xmax - xmin + cs) * (ymax - ymin + cs)
     if area / (cs * cs) > 32.0 * n + 64.0:
         cs = np.sqrt(area / (32.0 * n + 64.0))
@@ -154,19 +190,19 @@ def _grid(x, y, r, clump, skin):
         order[head[c + 1]] = i
     xs = np.empty(n)
     ys = np.empty(n)
-    rs = np.empty(n)
+    es = np.empty(n)
     cl = np.empty(n, np.int64)
     for q in range(n):
         i = order[q]
         xs[q] = x[i]
         ys[q] = y[i]
-        rs[q] = r[i]
+        es[q] = e[i]
         cl[q] = clump[i]
-    return xmin, ymin, cs, ncx, ncy, head, order, xs, ys, rs, cl
+    return xmin, ymin, cs, ncx, ncy, head, order, xs, ys, es, cl
 
 
 @njit(cache=True, inline="always")
-def _scan(i0, i1, x, y, r, clump, skin, xmin, ymin, cs, ncx, ncy, head, order, xs, ys, rs,
+def _scan(i0, i1, x, y, e, clump, xmin, ymin, cs, ncx, ncy, head, order, xs, ys, es,
           cl, pa, pb, m, cap):
     """Pairs found from balls ``i0`` to ``i1 - 1``, written to ``pa, pb`` from ``m`` on;
     stops before a ball whose candidates could pass ``cap``.
@@ -176,8 +212,8 @@ def _scan(i0, i1, x, y, r, clump, skin, xmin, ymin, cs, ncx, ncy, head, order, x
     """
     i = i0
     while i < i1:
-        ri = r[i]
-        reach = 2.0 * ri + skin
+        ei = e[i]
+        reach = 2.0 * ei
         # cells whose balls can lie within reach of ball i's centre
         x0 = max(int((x[i] - reach - xmin) / cs), 0)
         x1 = min(int((x[i] + reach - xmin) / cs), ncx - 1)
@@ -190,16 +226,15 @@ def _scan(i0, i1, x, y, r, clump, skin, xmin, ymin, cs, ncx, ncy, head, order, x
             return m, i
         xi = x[i]
         yi = y[i]
-        rsk = ri + skin
         ci = clump[i]
         for yy in range(y0, y1 + 1):
             for q in range(head[yy * ncx + x0 + 1], head[yy * ncx + x1 + 2]):
                 j = order[q]
-                rj = rs[q]
+                ej = es[q]
                 dx = xs[q] - xi
                 dy = ys[q] - yi
-                rr = rsk + rj
-                mine = (rj < ri) | ((rj == ri) & (j > i))
+                rr = ei + ej
+                mine = (ej < ei) | ((ej == ei) & (j > i))
                 hit = mine & (dx * dx + dy * dy < rr * rr) & ((ci < 0) | (cl[q] != ci))
                 pa[m] = min(i, j)
                 pb[m] = max(i, j)
@@ -209,14 +244,14 @@ def _scan(i0, i1, x, y, r, clump, skin, xmin, ymin, cs, ncx, ncy, head, order, x
 
 
 @njit(cache=True, inline="always")
-def _scan_growing(i0, i1, x, y, r, clump, skin, G, pa, pb, m):
+def _scan_growing(i0, i1, x, y, e, clump, G, pa, pb, m):
     """:func:`_scan` over balls ``i0`` to ``i1 - 1``, growing ``pa, pb`` as needed; returns
     ``(pa, pb, m)``."""
-    xmin, ymin, cs, ncx, ncy, head, order, xs, ys, rs, cl = G
+    xmin, ymin, cs, ncx, ncy, head, order, xs, ys, es, cl = G
     i = i0
     while i < i1:
-        m, i = _scan(i, i1, x, y, r, clump, skin, xmin, ymin, cs, ncx, ncy, head, order, xs,
-                     ys, rs, cl, pa, pb, m, pa.shape[0])
+        m, i = _scan(i, i1, x, y, e, clump, xmin, ymin, cs, ncx, ncy, head, order, xs,
+                     ys, es, cl, pa, pb, m, pa.shape[0])
         if i < i1:
             cap = 2 * pa.shape[0] + 64
             pa = _grow(pa, m, cap)
@@ -260,12 +295,25 @@ def _finish(pa, pb, m, n, old_i, old_j, old_h):
 
 @njit(cache=True)
 def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
-    """Ball-ball Verlet list with history merged from the previous list.
+    """Ball-ball Verlet list with history merged from the previous list: the pairs whose
+    gap is below ``skin`` (:func:`build_pairs_eff` with every reach ``r + skin / 2``)."""
+    n = x.shape[0]
+    e = np.empty(n)
+    for i in range(n):
+        e[i] = r[i] + 0.5 * skin
+    return build_pairs_eff(x, y, e, clump, old_i, old_j, old_h)
+
+
+@njit(cache=True)
+def build_pairs_eff(x, y, e, clump, old_i, old_j, old_h):
+    """Ball-ball Verlet list with history merged from the previous list: the pairs whose
+    centres are closer than ``e_i + e_j``, ``e`` each ball's reach (its radius plus its
+    share of the skin, :func:`ball_skins`).
 
     Returns ``(pi, pj, ph)``: int64 arrays of the pairs and their (npairs, nh) history,
-    sorted by ``i * n + j``. The cells are sized for a median ball, and each pair is found
-    from its larger ball (the higher index among equals), which scans the cells its own
-    reach ``2 r + skin`` needs: with one cell size for the largest ball, a well-graded
+    sorted by ``i * n + j``. The cells are sized for a median reach, and each pair is found
+    from its ball of larger reach (the higher index among equals), which scans the cells
+    its own ``2 e`` needs: with one cell size for the largest ball, a well-graded
     sample's cells held dozens of fines each. The balls are copied in cell order so a row of
     cells is read contiguously, with a branch-free test per candidate; a counting sort by
     the first index puts the pairs in key order. The list is the one a scan of every
@@ -277,9 +325,9 @@ def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
     n = x.shape[0]
     if n < 2:
         return np.empty(0, np.int64), np.empty(0, np.int64), np.zeros((0, old_h.shape[1]))
-    G = _grid(x, y, r, clump, skin)
+    G = _grid(x, y, e, clump)
     cap = 8 * n + 64
-    pa, pb, m = _scan_growing(0, n, x, y, r, clump, skin, G, np.empty(cap, np.int64),
+    pa, pb, m = _scan_growing(0, n, x, y, e, clump, G, np.empty(cap, np.int64),
                               np.empty(cap, np.int64), 0)
     return _finish(pa, pb, m, n, old_i, old_j, old_h)
 
@@ -290,9 +338,9 @@ SCAN_BLOCK = 256
 
 
 @njit(cache=True, parallel=True)
-def _scan_blocks(C, per, x, y, r, clump, skin, xmin, ymin, cs, ncx, ncy, head, order, xs,
-                 ys, rs, cl, pa, pb):
-    """The candidate scan of :func:`build_pairs_parallel` on ``C`` threads: thread c scans
+def _scan_blocks(C, per, x, y, e, clump, xmin, ymin, cs, ncx, ncy, head, order, xs,
+                 ys, es, cl, pa, pb):
+    """The candidate scan of :func:`build_pairs_parallel_eff` on ``C`` threads: thread c scans
     the blocks ``c, c + C, ...`` of :data:`SCAN_BLOCK` balls into ``pa, pb`` from ``c * per``
     on. Returns, per thread, the end of what it wrote, or -1 where its slice filled up.
 
@@ -308,8 +356,8 @@ def _scan_blocks(C, per, x, y, r, clump, skin, xmin, ymin, cs, ncx, ncy, head, o
         for t in range((nblk - c + C - 1) // C):
             i0 = (c + t * C) * SCAN_BLOCK
             i1 = min(i0 + SCAN_BLOCK, n)
-            m, i = _scan(i0, i1, x, y, r, clump, skin, xmin, ymin, cs, ncx, ncy, head, order,
-                         xs, ys, rs, cl, pa, pb, m, cap)
+            m, i = _scan(i0, i1, x, y, e, clump, xmin, ymin, cs, ncx, ncy, head, order,
+                         xs, ys, es, cl, pa, pb, m, cap)
             if i < i1:
                 m = -1
                 break
@@ -319,28 +367,39 @@ def _scan_blocks(C, per, x, y, r, clump, skin, xmin, ymin, cs, ncx, ncy, head, o
 
 @njit(cache=True)
 def build_pairs_parallel(x, y, r, clump, skin, old_i, old_j, old_h, C):
-    """:func:`build_pairs` with the candidate scan (two thirds of a build: 1.07 of 1.6 ms
+    """:func:`build_pairs` with the candidate scan on ``C`` threads
+    (:func:`build_pairs_parallel_eff` with every reach ``r + skin / 2``)."""
+    n = x.shape[0]
+    e = np.empty(n)
+    for i in range(n):
+        e[i] = r[i] + 0.5 * skin
+    return build_pairs_parallel_eff(x, y, e, clump, old_i, old_j, old_h, C)
+
+
+@njit(cache=True)
+def build_pairs_parallel_eff(x, y, e, clump, old_i, old_j, old_h, C):
+    """:func:`build_pairs_eff` with the candidate scan (two thirds of a build: 1.07 of 1.6 ms
     in the paper pour, benchmarks/README.md) split over ``C`` threads.
 
     Thread c scans the blocks of :data:`SCAN_BLOCK` balls ``c, c + C, ...`` into its own
     slice of one buffer (8 pairs a ball, where a 2D pour lists 1.5-4); should one fill up,
     the list is built on one thread instead. The pairs are then sorted into key order as in
-    :func:`build_pairs`, so the list is the same pair for pair, whatever ``C``.
+    :func:`build_pairs_eff`, so the list is the same pair for pair, whatever ``C``.
     """
     n = x.shape[0]
     if n < 2:
         return np.empty(0, np.int64), np.empty(0, np.int64), np.zeros((0, old_h.shape[1]))
-    xmin, ymin, cs, ncx, ncy, head, order, xs, ys, rs, cl = _grid(x, y, r, clump, skin)
+    xmin, ymin, cs, ncx, ncy, head, order, xs, ys, es, cl = _grid(x, y, e, clump)
     nblk = (n + SCAN_BLOCK - 1) // SCAN_BLOCK
     per = 8 * ((n + C - 1) // C) + 64 * (nblk // C + 1)
     pa = np.empty(C * per, np.int64)
     pb = np.empty(C * per, np.int64)
-    end = _scan_blocks(C, per, x, y, r, clump, skin, xmin, ymin, cs, ncx, ncy, head, order,
-                       xs, ys, rs, cl, pa, pb)
+    end = _scan_blocks(C, per, x, y, e, clump, xmin, ymin, cs, ncx, ncy, head, order,
+                       xs, ys, es, cl, pa, pb)
     total = 0
     for c in range(C):
         if end[c] < 0:
-            return build_pairs(x, y, r, clump, skin, old_i, old_j, old_h)
+            return build_pairs_eff(x, y, e, clump, old_i, old_j, old_h)
         total += end[c] - c * per
     # the slices end to end, then into key order
     qa = np.empty(total, np.int64)
@@ -402,7 +461,20 @@ def segment_point(px, py, ax, ay, bx, by):
 
 @njit(cache=True)
 def build_wall_pairs(x, y, r, wax, way, wbx, wby, wact, skin, old_i, old_w, old_h):
-    """Ball-wall Verlet list with history merged from the previous list.
+    """Ball-wall Verlet list with history merged from the previous list: the pairs whose
+    distance is below ``r + skin`` (:func:`build_wall_pairs_eff`)."""
+    n = x.shape[0]
+    reach = np.empty(n)
+    for i in range(n):
+        reach[i] = r[i] + skin
+    return build_wall_pairs_eff(x, y, reach, wax, way, wbx, wby, wact, old_i, old_w, old_h)
+
+
+@njit(cache=True)
+def build_wall_pairs_eff(x, y, reach, wax, way, wbx, wby, wact, old_i, old_w, old_h):
+    """Ball-wall Verlet list with history merged from the previous list: the pairs whose
+    ball centre lies within ``reach`` (radius plus twice the ball's skin share) of the
+    wall.
 
     Each wall tests only the balls whose centres fall in its bounding box grown by the
     largest radius and the skin (balls binned by x, in bins of that margin): a drum of 72 short
@@ -419,7 +491,7 @@ def build_wall_pairs(x, y, r, wax, way, wbx, wby, wact, skin, old_i, old_w, old_
         # balls binned by x (a counting sort into bins of about the search margin): each
         # wall scans the bins its grown x-range overlaps; the distance test decides
         xmin, xmax = _extent(x)
-        grow = _extent(r)[1] + skin
+        grow = _extent(reach)[1]
         nb = min(int((xmax - xmin) / grow) + 1, n)
         bw = (xmax - xmin) / nb + 1e-300
         bin_of = np.empty(n, np.int64)
@@ -452,7 +524,7 @@ def build_wall_pairs(x, y, r, wax, way, wbx, wby, wact, skin, old_i, old_w, old_
                     t = 1.0
                 dx = x[i] - (wax[w] + t * (wbx[w] - wax[w]))
                 dy = y[i] - (way[w] + t * (wby[w] - way[w]))
-                rr = r[i] + skin
+                rr = reach[i]
                 if dx * dx + dy * dy < rr * rr:
                     if m == keys.shape[0]:
                         keys = _grow(keys, m, 2 * m)

@@ -138,7 +138,7 @@ class Simulation:
         # in its own clump may legitimately overlap a neighbour by more than its radius)
         self._b = {k: z.copy() for k in ("x", "y", "vx", "vy", "w", "th", "r", "rchk", "inv_m",
                                            "inv_I", "mb", "m_el", "I_el", "xref", "yref",
-                                           "dx0", "dy0")}
+                                           "ih2", "dx0", "dy0")}
         self._b["mat"] = zi.copy()
         self._b["clump"] = zi.copy()
         # ccs, csn: cos and sin of cth, advanced with the angle (dem.integration.rotate)
@@ -279,7 +279,7 @@ class Simulation:
         new = {"x": x, "y": y, "r": r, "rchk": r if rchk is None else rchk, "vx": vx,
                "vy": vy, "w": w, "th": th, "mb": mb,
                "inv_m": inv_m, "inv_I": inv_I, "m_el": m_el, "I_el": I_el, "xref": x.copy(),
-               "yref": y.copy(), "dx0": dx0, "dy0": dy0,
+               "yref": y.copy(), "ih2": np.zeros(x.shape[0]), "dx0": dx0, "dy0": dy0,
                "mat": np.full(x.shape[0], mat, np.int64), "clump": clump.astype(np.int64)}
         start = self.n_balls
         for k, v in new.items():
@@ -699,16 +699,18 @@ class Simulation:
 
     def _rebuild_lists(self):
         """Build the neighbour lists now, exactly as the kernel does at a rebuild."""
-        from dem.neighbours import build_pairs, build_wall_pairs, pair_chunks
+        from dem.neighbours import ball_skins, build_pairs_eff, build_wall_pairs_eff, pair_chunks
 
         b, w = self._b, self._w
         L = self._lists
-        L[0], L[1], L[2] = build_pairs(b["x"], b["y"], b["r"], b["clump"], self._skin,
-                                       L[0], L[1], L[2])
+        e = np.empty(self.n_balls)
+        reach = np.empty(self.n_balls)
+        ball_skins(b["vx"], b["vy"], b["r"], 0.5 * self._skin, self.dt, e, reach, b["ih2"])
+        L[0], L[1], L[2] = build_pairs_eff(b["x"], b["y"], e, b["clump"], L[0], L[1], L[2])
         pair_chunks(L[2], self.threads, self._pbounds)
-        L[3], L[4], L[5] = build_wall_pairs(b["x"], b["y"], b["r"], w["wax"], w["way"],
-                                            w["wbx"], w["wby"], w["wact"], self._skin,
-                                            L[3], L[4], L[5])
+        L[3], L[4], L[5] = build_wall_pairs_eff(b["x"], b["y"], reach, w["wax"], w["way"],
+                                                w["wbx"], w["wby"], w["wact"], L[3], L[4],
+                                                L[5])
         b["xref"][:] = b["x"]
         b["yref"][:] = b["y"]
         w["wdisp"][:] = 0.0
@@ -753,7 +755,7 @@ class Simulation:
             b["x"], b["y"], b["vx"], b["vy"], b["w"], b["th"], b["r"], b["rchk"], b["inv_m"],
             b["inv_I"],
             b["mb"], b["mat"], b["clump"], b["m_el"], b["I_el"], b["xref"], b["yref"],
-            self._fx, self._fy, self._mz,
+            b["ih2"], self._fx, self._fy, self._mz,
             c["cx"], c["cy"], c["cvx"], c["cvy"], c["cw"], c["cth"], c["ccs"], c["csn"],
             c["c_inv_m"],
             c["c_inv_I"], c["c_start"], c["c_count"], c["c_members"], b["dx0"], b["dy0"],
@@ -1037,6 +1039,11 @@ class Simulation:
                 for k in list(d):
                     if prefix + k in derived:
                         d[k] = derived[prefix + k](z["c_cth"])
+                    elif prefix + k == "b_ih2" and "b_ih2" not in z:
+                        # a checkpoint from before each ball had its own share of the skin:
+                        # its lists are rebuilt on resuming
+                        d[k] = np.zeros(z["b_x"].shape[0])
+                        cfg["force_rebuild"] = True
                     else:
                         d[k] = z[prefix + k].copy()
             sim._lists = [z[f"list{k}"].copy() for k in range(6)]

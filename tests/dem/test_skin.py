@@ -113,3 +113,76 @@ def test_pair_chunks_weigh_touching_pairs():
     assert out.tolist() == [0, 3, 10]
     pair_chunks(ph, 1, out[:2])
     assert out[:2].tolist() == [0, 10]
+
+
+def test_each_ball_takes_the_skin_its_speed_needs():
+    from dem.neighbours import SKIN_CAP, SKIN_STEPS, ball_skins
+
+    # half skin 1e-4 m, dt 1e-6 s: a ball at rest keeps 1e-4; at 2 m/s it would travel
+    # 2 * 1e-6 * SKIN_STEPS = 2e-4 m in SKIN_STEPS steps; at 20 m/s 2e-3, capped at
+    # SKIN_CAP * 1e-4 = 4e-4
+    vx = np.array([0.0, 2.0, 0.0, 20.0])
+    vy = np.array([0.0, 0.0, -0.1, 0.0])
+    r = np.full(4, 5e-4)
+    e, reach, ih2 = np.empty(4), np.empty(4), np.empty(4)
+    ball_skins(vx, vy, r, 1e-4, 1e-6, e, reach, ih2)
+    h = np.array([1e-4, 2e-6 * SKIN_STEPS, 1e-4, SKIN_CAP * 1e-4])
+    assert SKIN_STEPS * 2e-6 > 1e-4 and SKIN_CAP * 1e-4 < 2e-5 * SKIN_STEPS
+    np.testing.assert_allclose(e, r + h, rtol=1e-15)
+    np.testing.assert_allclose(reach, r + 2 * h, rtol=1e-15)
+    np.testing.assert_allclose(ih2, 1 / h**2, rtol=1e-14)
+    # a zero skin: any move rebuilds (a huge finite 1/h^2, so that 0 * it is 0, not NaN)
+    ball_skins(np.zeros(4), np.zeros(4), r, 0.0, 1e-6, e, reach, ih2)
+    assert np.all(ih2 == 1e300) and np.array_equal(e, r)
+
+
+def test_reach_list_equals_brute_force():
+    from dem.neighbours import build_pairs_eff, build_wall_pairs, build_wall_pairs_eff
+
+    # per-ball reaches: the pair (i, j) is listed when the centres are closer than
+    # e_i + e_j, whatever ball has the larger radius or the larger reach
+    rng = np.random.default_rng(5)
+    n = 500
+    r = 1e-4 * np.exp(rng.uniform(0.0, np.log(3.5), n))
+    h = np.where(rng.random(n) < 0.1, rng.uniform(1e-4, 4e-4, n), 0.25e-4)
+    e = r + h
+    x = rng.uniform(0.0, 0.01, n)
+    y = rng.uniform(0.0, 0.006, n)
+    clump = np.where(np.arange(n) < 100, np.arange(n) // 2, -1).astype(np.int64)
+    none = np.empty(0, np.int64)
+    pi, pj, _ = build_pairs_eff(x, y, e, clump, none, none, np.zeros((0, 2)))
+    want = [(i, j) for i in range(n) for j in range(i + 1, n)
+            if not (clump[i] >= 0 and clump[i] == clump[j])
+            and (x[j] - x[i]) ** 2 + (y[j] - y[i]) ** 2 < (e[i] + e[j]) ** 2]
+    assert list(zip(pi.tolist(), pj.tolist(), strict=True)) == want
+    assert sum(h[i] > 0.25e-4 or h[j] > 0.25e-4 for i, j in want) > 0
+    # walls: a reach of r + skin for all is the classic list
+    wax, way = np.array([0.0, 0.01]), np.array([0.0, 0.0])
+    wbx, wby = np.array([0.01, 0.01]), np.array([0.0, 0.006])
+    act = np.ones(2, np.int64)
+    a = build_wall_pairs(x, y, r, wax, way, wbx, wby, act, 0.5e-4, none, none,
+                         np.zeros((0, 2)))
+    b = build_wall_pairs_eff(x, y, r + 0.5e-4, wax, way, wbx, wby, act, none, none,
+                             np.zeros((0, 2)))
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1]) and len(a[0]) > 0
+
+
+def test_a_fast_stream_no_longer_sets_every_rebuild():
+    # 40 balls moving at 7 m/s, far apart (no contacts), skin 2e-4 m, dt 1e-6 s. Each
+    # ball's share of the skin: 7 m/s * 1e-6 s * SKIN_STEPS = 7e-4 m, capped at
+    # SKIN_CAP * 1e-4 = 4e-4 m, used up after 4e-4 / 7e-6 = 57.1 steps, so a build every
+    # 58 steps: at steps 0, 58, ..., 2958 of 3,000, 52 builds. With one skin for all
+    # (half of it, 1e-4 m, used up after 14.3 steps) it was one every 15: 200
+    from dem.neighbours import SKIN_CAP, SKIN_STEPS
+
+    assert 7e-6 * SKIN_STEPS > SKIN_CAP * 1e-4
+    sim = dem.Simulation(contact="hertz", gravity=(0.0, 0.0), skin=2e-4, dt=1e-6)
+    m = sim.add_material("sand", density=2650.0, youngs_modulus=1e7, poisson=0.3)
+    sim.set_pair(m, m, friction=0.5, restitution=0.4)
+    k = np.arange(40)
+    sim.add_balls(k * 5e-3, np.zeros(40), np.full(40, 5e-4), material=m,
+                  vy=np.full(40, -7.0))
+    sim.run(steps=3000)
+    per = math.floor(SKIN_CAP * 1e-4 / 7e-6) + 1
+    assert per == 58
+    assert sim.rebuild_count() == 1 + 2999 // per == 52
