@@ -228,11 +228,13 @@ def _segment(rgb, lum, base_row, segmentation, sand_hue, min_saturation, source)
             try:
                 return bases[i], seg(bases[i])
             except (NoPileError, PileCutError) as exc:
-                errors.append(exc)
-    # the first message of the historical path, with what the colour-free one found
-    # on the topmost edge
-    extra = next((e for e in errors if isinstance(e, PileCutError)), None) or (
-        errors[-1] if errors else None)
+                errors.append((name, exc))
+    # the first message of the historical path, with what the colour-free one found on
+    # the first edge tried: the bright-below plate edge when one was found (the plate's
+    # top edge in most photos; the edges below it are the plate's front face and the
+    # table, whose "spans the image width" says nothing about the pile)
+    extra = next((e for _, e in errors if isinstance(e, PileCutError)), None) or next(
+        (e for name, e in errors if name == "intensity"), errors[0][1] if errors else None)
     if first_err is None:
         raise extra if extra is not None else NoPileError(
             "no pile found: no plate edge with a pile on it", file=source)

@@ -231,9 +231,11 @@ SPECKLE_SIGMA_PX = 3.0
 OPEN_SIZES_PX = (5, 11, 21)
 
 
-def _pile_components(cand, low, base, H, W, name, reasons, source):
+def _pile_components(cand, low, base, H, W, name, reasons, source, misses=None):
     """The pile-shaped component of a candidate mask standing on the plate, or None;
-    and whether a pile-shaped component ran off the image edge."""
+    and whether a pile-shaped component ran off the image edge. With ``misses`` (a
+    dict), the best-scoring component rejected for its shape alone (inside the frame,
+    not across it) is kept there under ``name``: ``(score, area, mask, bbox, why)``."""
     from scipy import ndimage
 
     lab, n = ndimage.label(cand)
@@ -268,6 +270,8 @@ def _pile_components(cand, low, base, H, W, name, reasons, source):
             continue
         if not ok:
             reasons.append(f"{name}: {why}")
+            if misses is not None and score > misses.get(name, (-1.0,))[0]:
+                misses[name] = (score, int(mask.sum()), mask, (r0, c0, r1, c1), why)
             continue
         piles.append((score, int(mask.sum()), mask, (r0, c0, r1, c1)))
     # a second blob nearly pile-shaped (clutter edges may spoil its outline) is a pile too
@@ -302,7 +306,7 @@ def _one_chroma(cand, low, chroma):
     return out
 
 
-def _open_until_pile(cand0, low, base, name, reasons, source):
+def _open_until_pile(cand0, low, base, name, reasons, source, misses=None):
     """Growing openings of a candidate mask (:data:`OPEN_SIZES_PX`), which cut thin
     attachments (edges of clutter touching the pile, a cable behind it), until one
     pile-shaped blob remains: (its :func:`_pile_components` entry or None, whether a
@@ -315,7 +319,8 @@ def _open_until_pile(cand0, low, base, name, reasons, source):
     for size in OPEN_SIZES_PX:
         kern = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
         cand = cv2.morphologyEx(cand0, cv2.MORPH_OPEN, kern).astype(bool)
-        found, cut_here = _pile_components(cand, low, base, H, W, name, reasons, source)
+        found, cut_here = _pile_components(cand, low, base, H, W, name, reasons, source,
+                                           misses)
         cut = cut or cut_here
         if found is not None:
             return found, cut
@@ -412,14 +417,15 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
             cands["brighter, textured"] = cands["brighter"] & textured
             cands["darker, textured"] = cands["darker"] & textured
     low = above & (v < 4.0)
-    best, reasons, cut, speckle_pile = None, [], False, False
+    best, reasons, cut, speckle_pile, misses = None, [], False, False, {}
     for order, (name, cand0) in enumerate(cands.items()):
         if speckle_pile and "textured" in name:
             # the local deviation lights up clutter's outlines as brightly as the sand
             # (a flank touched by a box takes the box's edge); the speckle is the same
             # cue without them, so the textured candidates are only its fallback
             continue
-        found, cut_here = _open_until_pile(cand0 & above, low, base, name, reasons, source)
+        found, cut_here = _open_until_pile(cand0 & above, low, base, name, reasons, source,
+                                           misses)
         cut = cut or cut_here
         if found is not None:
             # the best shape score, then the plain brighter/darker candidates (sharp
@@ -439,27 +445,36 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
             if one is None:
                 continue
             name = name + ", one colour"
-            found, cut_here = _open_until_pile(one, low, base, name, reasons, source)
+            found, cut_here = _open_until_pile(one, low, base, name, reasons, source,
+                                               misses)
             cut = cut or cut_here
             if found is not None and (best is None or round(found[0], 3) > best[0][0]):
                 best = ((round(found[0], 3), 0), name, found)
+    repaired = False
+    if best is None and not cut:
+        # every candidate was judged on its raw outline, before the clean-up that the
+        # chosen one gets; a texture mask's rim frays where the sand's speckle weakens
+        # (a shaded flank: bites that read as a step or a cliff at a toe), and clutter
+        # of the sand's brightness joined to a flank spoils a brightness mask's shape.
+        # As a last resort the near misses are judged again after that clean-up
+        best, misses = _best_repaired(misses, list(cands), lum, rgb, raw, above, resid,
+                                      base)
+        repaired = best is not None
     if best is None:
         if cut:  # a pile-shaped candidate ran off the edge (not merely: one was tried)
             raise PileCutError("the pile is cut by the image edge; frame the whole pile",
                                file=source)
-        why = "; ".join(dict.fromkeys(reasons)) or "no region stands on the plate"
-        raise NoPileError(f"no pile found: no colour-free candidate is a single pile on the "
-                          f"plate ({why})", file=source)
+        raise NoPileError(_no_pile_message(misses, reasons, base, W), file=source)
     _, name, (score, area, mask, bbox) = best
-    if name in ("speckled", "textured"):
+    if name in ("speckled", "textured") and not repaired:
         mask = _snap_to_levels(mask, lum, above, resid=resid)
     # after the snap: the brightness takes a textured sand's dark grains at the rim for
     # background where the wall is only a little darker, and clutter of the sand's
     # brightness for sand; the speckle and the chroma tell both apart
-    clean = _drop_unlike(mask, rgb, raw, above, base)
+    clean = None if repaired else _drop_unlike(mask, rgb, raw, above, base)
     if clean is not None:
         mask = clean[0]
-    if clean is not None or name in ("speckled", "textured"):
+    if repaired or clean is not None or name in ("speckled", "textured"):
         rr, cc = np.nonzero(mask)
         bbox = (int(rr.min()), int(cc.min()), int(rr.max()) + 1, int(cc.max()) + 1)
         area = int(mask.sum())
@@ -574,9 +589,18 @@ def _speck_density(raw, above, ring):
 
 
 def _drop_unlike(mask, rgb, raw, above, base):
-    """``(mask, dropped)``: the chosen mask without the regions unlike its sand and with the
+    """``(mask, dropped)``: the chosen mask cleaned by :func:`_clean_unlike`; None when
+    nothing changes or the result is no longer pile-shaped (:func:`_shape_score`)."""
+    out = _clean_unlike(mask, rgb, raw, above)
+    if out is None or not _shape_score(out[0], base)[0]:
+        return None
+    return out
+
+
+def _clean_unlike(mask, rgb, raw, above):
+    """``(mask, dropped)``: ``mask`` without the regions unlike its sand and with the
     bites out of it that hold the sand's specks, and the pixels dropped; None when nothing
-    changes or the result is no longer pile-shaped (:func:`_shape_score`).
+    changes or nothing is left.
 
     A colour-free candidate joins whatever touches the pile at the sand's brightness or
     texture: a maroon disc or a green cable as dark as a black sand, a bright patch of wall
@@ -615,9 +639,63 @@ def _drop_unlike(mask, rgb, raw, above, base):
     if not drop.any() and not add.any():
         return None
     out = _largest_on((mask | add) & ~drop, inner)
-    if out is None or not _shape_score(out, base)[0]:
+    if out is None:
         return None
     return out, drop
+
+
+def _best_repaired(misses, names, lum, rgb, raw, above, resid, base):
+    """The best near miss (:func:`_pile_components`) that is pile-shaped once cleaned as
+    a chosen mask is (the brightness snap of a texture candidate, :func:`_snap_to_levels`,
+    then :func:`_clean_unlike`).
+
+    Returns
+    -------
+    best : tuple or None
+        ``((score, -order), name, (score, area, mask, bbox))`` like the candidates of
+        :func:`segment_pile_intensity`, ranked as they are (the best shape score, then the
+        first in ``names``); None when no near miss is pile-shaped once cleaned.
+    cleaned : dict
+        ``misses`` with each entry's score, mask and reason after the clean-up (what the
+        message of a photo that cannot be measured should say).
+    """
+    best, cleaned = None, {}
+    for name, (_, _, mask, _, _) in misses.items():
+        base_name = name.removesuffix(", one colour")
+        if base_name in ("speckled", "textured"):
+            mask = _snap_to_levels(mask, lum, above, resid=resid)
+        clean = _clean_unlike(mask, rgb, raw, above)
+        if clean is not None:
+            mask = clean[0]
+        if not mask.any():
+            continue
+        ok, score, why = _shape_score(mask, base)
+        rr, cc = np.nonzero(mask)
+        bbox = (int(rr.min()), int(cc.min()), int(rr.max()) + 1, int(cc.max()) + 1)
+        cleaned[name] = (score, int(mask.sum()), mask, bbox, why)
+        if not ok:
+            continue
+        order = names.index(base_name) if base_name in names else len(names)
+        key = (round(score, 3), -order)
+        if best is None or key > best[0]:
+            # named as such: the row's warning then says the shape was judged cleaned
+            best = (key, f"{name}, cleaned", (score, int(mask.sum()), mask, bbox))
+    return best, cleaned
+
+
+def _no_pile_message(misses, reasons, base, W):
+    """One line saying why no colour-free candidate is a pile on the plate edge ``base``:
+    the nearest miss (best shape score) and its reason, and what a pile must be."""
+    row = float(base.row_at(W / 2.0))
+    where = f"on the plate edge at row {row:.0f} (image centre)"
+    expect = ("expected one single-peaked blob, wider than tall, whose toes run out onto "
+              "the plate")
+    if misses:
+        name, (score, _, _, _, why) = max(misses.items(), key=lambda kv: kv[1][0])
+        why = f"the nearest, {name}, once cleaned: {why}"
+    else:
+        why = "; ".join(dict.fromkeys(reasons)) or "no region stands on the plate"
+    return f"no pile found {where}: no colour-free candidate is a single pile ({why}); {expect}"
 
 
 def _opened(m, size):
