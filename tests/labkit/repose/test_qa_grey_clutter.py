@@ -45,9 +45,13 @@ SANDS = {"Grey": (150, 150, 150), "Black": (70, 68, 66), "White": (215, 215, 210
 #:   32.33 / 31.47.
 #: - white 811: a lit patch of wall bulging out of the right flank (-1.97 deg), smooth and
 #:   of the wall's tint; +0.02 / +0.30 off 39.69 / 40.13.
+#: - grey 722: the speckle frays the shaded lower right flank (bites 30 px deep: a step of
+#:   15 % of the height), so no candidate passed the shape checks on its raw outline ("no
+#:   pile found"); judged after the brightness snap and clean-up, -0.37 / +0.31 off
+#:   31.77 / 33.35.
 MEASURED = [(503, "Grey", "speckled"), (500, "Grey", None), (522, "Black", "darker, one colour"),
             (633, "Grey", "speckled"), (532, "Black", None), (822, "Black", "darker"),
-            (811, "White", "brighter")]
+            (811, "White", "brighter"), (722, "Grey", "speckled, cleaned")]
 
 
 @pytest.mark.parametrize("seed,sand,method", MEASURED,
@@ -83,3 +87,7 @@ def test_unfound_grey_pile_is_not_reported_as_cut(grey_sand):
     assert not isinstance(exc.value, PileCutError)
     assert "cut by the image edge" not in str(exc.value)
     assert "no colour-free candidate is a single pile" in str(exc.value)
+    # the reason on the plate's top edge, not on the table's edge tried last
+    msg = str(exc.value)
+    assert "on the plate edge at row" in msg and "the nearest" in msg
+    assert "spans the image width" not in msg and "\n" not in msg
