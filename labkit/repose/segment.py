@@ -345,7 +345,8 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
     Raises
     ------
     NoPileError
-        No candidate is a single, pile-shaped blob standing on the plate.
+        No candidate is a single, pile-shaped blob standing on the plate, even once
+        cleaned; the message names the plate edge's row and the nearest candidate's reason.
     InputError
         The pile is cut by the image edge, or two piles stand on the plate.
 
@@ -370,8 +371,12 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
     snapped to the brightness (:func:`_snap_to_levels`); then, whichever candidate won,
     regions joined to the pile that are unlike its sand (another chroma, another
     brightness, no grain speckle) are dropped and bites that hold its specks are filled
-    (:func:`_drop_unlike`). The outline is then refined on the colours as for the colour
-    segmentation.
+    (:func:`_drop_unlike`). When still no candidate is pile-shaped, each candidate's
+    best-scoring rejected blob is cleaned the same way (snap, then the clean-up) and judged
+    again (:func:`_best_repaired`; ``method`` then ends in ", cleaned"): the speckle frays
+    a texture mask's rim where a flank is shaded, and those bites read as a step or a
+    cliff before the snap that mends them. The outline is then refined on the colours as
+    for the colour segmentation.
     """
     import cv2
 
