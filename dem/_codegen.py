@@ -52,6 +52,12 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
     half_skin = 0.5 * skin
     e_b = np.empty(n)
     reach_b = np.empty(n)
+    # the largest share of the skin at the last build (from ih2 = 1 / h^2 when this call
+    # starts between builds): while walls move, no ball can have moved more than it
+    h_top = 0.0
+    for i in range(n):
+        if ih2[i] > 0.0:
+            h_top = max(h_top, 1.0 / math.sqrt(ih2[i]))
     chunk_max = np.zeros(C)
     chunk_maxc = np.zeros(C)
     chunk_bad = np.zeros((C, 4))
@@ -62,7 +68,7 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
     for step in range(nsteps):
         # ---- neighbour lists: rebuilt only after enough displacement
         if need:
-            ball_skins(vx, vy, r, half_skin, dt, e_b, reach_b, ih2)
+            h_top = ball_skins(vx, vy, r, half_skin, dt, e_b, reach_b, ih2)
             pi, pj, ph = {build_pairs}(x, y, e_b, clump, pi, pj, ph{build_threads})
             qi, qw, qh = build_wall_pairs_eff(x, y, reach_b, wax, way, wbx, wby, wact, qi, qw,
                                               qh)
@@ -269,10 +275,11 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
         # dmaxc: the largest displacement in units of each ball's own share of the skin
         if dmaxc > 1.0:
             need = True
-        elif wmax > 0.0:
+        elif wmax > 0.0 and wmax + h_top > skin:
             # a wall moved: a ball-wall pair apart at the build is at least one skin apart
             # (r + 2 h, h at least half the skin), so the largest ball travel plus the
-            # wall's must stay within it
+            # wall's must stay within it; no ball has moved more than h_top (dmaxc <= 1),
+            # so below that the pass over the balls can be spared
             dm = 0.0
             for i in range(n):
                 ddx = x[i] - xref[i]

@@ -120,19 +120,32 @@ def ball_skins(vx, vy, r, half_skin, dt, e, reach, ih2):
     :func:`build_pairs_eff`), ``reach = r + 2 h`` (for :func:`build_wall_pairs_eff`) and
     ``ih2 = 1 / h^2`` (the kernel rebuilds once ``|x - x_ref|^2 ih2 > 1`` for a ball).
 
-    ``h = clip(|v| dt SKIN_STEPS, half_skin, SKIN_CAP half_skin)``, m.
+    ``h = clip(|v| dt SKIN_STEPS, half_skin, SKIN_CAP half_skin)``, m. Returns the largest
+    ``h``, m.
     """
     hmax = SKIN_CAP * half_skin
+    top = half_skin
     for i in range(r.shape[0]):
         h = math.sqrt(vx[i] * vx[i] + vy[i] * vy[i]) * dt * SKIN_STEPS
         if not h > half_skin:   # also a NaN speed: the kernel's checks report it
             h = half_skin
         elif h > hmax:
             h = hmax
+        top = max(top, h)
         e[i] = r[i] + h
         reach[i] = r[i] + 2.0 * h
         # a zero skin (a user's) rebuilds after any move, as it did with one skin for all
         ih2[i] = 1.0 / (h * h) if h > 0.0 else 1e300
+    return top
+
+
+@njit(cache=True)
+def _plus(r, c):
+    """``r + c`` for a float array, as a loop (see the note on the helpers above)."""
+    out = np.empty(r.shape[0])
+    for i in range(r.shape[0]):
+        out[i] = r[i] + c
+    return out
 
 
 @njit(cache=True)
@@ -297,11 +310,7 @@ def _finish(pa, pb, m, n, old_i, old_j, old_h):
 def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
     """Ball-ball Verlet list with history merged from the previous list: the pairs whose
     gap is below ``skin`` (:func:`build_pairs_eff` with every reach ``r + skin / 2``)."""
-    n = x.shape[0]
-    e = np.empty(n)
-    for i in range(n):
-        e[i] = r[i] + 0.5 * skin
-    return build_pairs_eff(x, y, e, clump, old_i, old_j, old_h)
+    return build_pairs_eff(x, y, _plus(r, 0.5 * skin), clump, old_i, old_j, old_h)
 
 
 @njit(cache=True)
@@ -369,11 +378,8 @@ def _scan_blocks(C, per, x, y, e, clump, xmin, ymin, cs, ncx, ncy, head, order, 
 def build_pairs_parallel(x, y, r, clump, skin, old_i, old_j, old_h, C):
     """:func:`build_pairs` with the candidate scan on ``C`` threads
     (:func:`build_pairs_parallel_eff` with every reach ``r + skin / 2``)."""
-    n = x.shape[0]
-    e = np.empty(n)
-    for i in range(n):
-        e[i] = r[i] + 0.5 * skin
-    return build_pairs_parallel_eff(x, y, e, clump, old_i, old_j, old_h, C)
+    return build_pairs_parallel_eff(x, y, _plus(r, 0.5 * skin), clump, old_i, old_j, old_h,
+                                    C)
 
 
 @njit(cache=True)
@@ -463,11 +469,8 @@ def segment_point(px, py, ax, ay, bx, by):
 def build_wall_pairs(x, y, r, wax, way, wbx, wby, wact, skin, old_i, old_w, old_h):
     """Ball-wall Verlet list with history merged from the previous list: the pairs whose
     distance is below ``r + skin`` (:func:`build_wall_pairs_eff`)."""
-    n = x.shape[0]
-    reach = np.empty(n)
-    for i in range(n):
-        reach[i] = r[i] + skin
-    return build_wall_pairs_eff(x, y, reach, wax, way, wbx, wby, wact, old_i, old_w, old_h)
+    return build_wall_pairs_eff(x, y, _plus(r, skin), wax, way, wbx, wby, wact, old_i, old_w,
+                                old_h)
 
 
 @njit(cache=True)

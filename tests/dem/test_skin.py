@@ -125,12 +125,13 @@ def test_each_ball_takes_the_skin_its_speed_needs():
     vy = np.array([0.0, 0.0, -0.1, 0.0])
     r = np.full(4, 5e-4)
     e, reach, ih2 = np.empty(4), np.empty(4), np.empty(4)
-    ball_skins(vx, vy, r, 1e-4, 1e-6, e, reach, ih2)
+    top = ball_skins(vx, vy, r, 1e-4, 1e-6, e, reach, ih2)
     h = np.array([1e-4, 2e-6 * SKIN_STEPS, 1e-4, SKIN_CAP * 1e-4])
     assert SKIN_STEPS * 2e-6 > 1e-4 and SKIN_CAP * 1e-4 < 2e-5 * SKIN_STEPS
     np.testing.assert_allclose(e, r + h, rtol=1e-15)
     np.testing.assert_allclose(reach, r + 2 * h, rtol=1e-15)
     np.testing.assert_allclose(ih2, 1 / h**2, rtol=1e-14)
+    assert top == pytest.approx(SKIN_CAP * 1e-4, rel=1e-15)   # the largest share
     # a zero skin: any move rebuilds (a huge finite 1/h^2, so that 0 * it is 0, not NaN)
     ball_skins(np.zeros(4), np.zeros(4), r, 0.0, 1e-6, e, reach, ih2)
     assert np.all(ih2 == 1e300) and np.array_equal(e, r)
