@@ -138,8 +138,7 @@ def segment_pile(rgb, base: Baseline, *, sand_hue=SAND_HUE_DEG,
                          file=source)
     mask = lab == on_plate[order[0]]
     mask = ndimage.binary_fill_holes(mask)
-    rr, cc = np.nonzero(mask)
-    r0, r1, c0, c1 = int(rr.min()), int(rr.max()) + 1, int(cc.min()), int(cc.max()) + 1
+    r0, c0, r1, c1 = _bbox(mask)
     edges = []
     if r0 <= 1:
         edges.append("top")
@@ -471,7 +470,9 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
                                file=source)
         raise NoPileError(_no_pile_message(misses, reasons, base, W), file=source)
     _, name, (score, area, mask, bbox) = best
-    if name in ("speckled", "textured") and not repaired:
+    # (a repaired near miss, named "..., cleaned", was snapped and cleaned already, and
+    # comes with the box and area of its cleaned mask)
+    if name in ("speckled", "textured"):
         mask = _snap_to_levels(mask, lum, above, resid=resid)
     # after the snap: the brightness takes a textured sand's dark grains at the rim for
     # background where the wall is only a little darker, and clutter of the sand's
@@ -479,9 +480,8 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
     clean = None if repaired else _drop_unlike(mask, rgb, raw, above, base)
     if clean is not None:
         mask = clean[0]
-    if repaired or clean is not None or name in ("speckled", "textured"):
-        rr, cc = np.nonzero(mask)
-        bbox = (int(rr.min()), int(cc.min()), int(rr.max()) + 1, int(cc.max()) + 1)
+    if clean is not None or name in ("speckled", "textured"):
+        bbox = _bbox(mask)
         area = int(mask.sum())
     soft = cv2.GaussianBlur(mask.astype(np.float32), (0, 0), 1.0)
     return Silhouette(mask=mask, soft=soft, bbox=bbox, area_px=area, method=name)
@@ -675,8 +675,7 @@ def _best_repaired(misses, names, lum, rgb, raw, above, resid, base):
         if not mask.any():
             continue
         ok, score, why = _shape_score(mask, base)
-        rr, cc = np.nonzero(mask)
-        bbox = (int(rr.min()), int(cc.min()), int(rr.max()) + 1, int(cc.max()) + 1)
+        bbox = _bbox(mask)
         cleaned[name] = (score, int(mask.sum()), mask, bbox, why)
         if not ok:
             continue
@@ -701,6 +700,12 @@ def _no_pile_message(misses, reasons, base, W):
     else:
         why = "; ".join(dict.fromkeys(reasons)) or "no region stands on the plate"
     return f"no pile found {where}: no colour-free candidate is a single pile ({why}); {expect}"
+
+
+def _bbox(mask):
+    """(row0, col0, row1, col1) of a non-empty bool mask, the ends exclusive."""
+    rr, cc = np.nonzero(mask)
+    return int(rr.min()), int(cc.min()), int(rr.max()) + 1, int(cc.max()) + 1
 
 
 def _opened(m, size):

@@ -147,10 +147,10 @@ def second_start(predict: Predictor, model: ModelFile, table: MeasurementTable,
     fit left them, and that fit has often pushed them where they stand in for the missing
     effect (in the randomized benchmark's seed 4 R15 and seed 5 R2, cohesion hidden, the
     drum grains' friction at 0.96 and 0.91 where the truth's is 0.51 and 0.61). There the
-    angle barely follows
-    friction, the joint step's linear model is wrong, and the fit stalls far above a point
-    it could reach: from the base model's start (friction 0.4), seed 4 R15 ended at chi2
-    5.1 with cohesion 0.0047 (truth 0.0058) against 24.7 and 0.0012 from the warm start.
+    angle barely follows friction, the joint step's linear model is wrong, and the fit
+    stalls far above a point it could reach: from the base model's start (friction 0.4),
+    seed 4 R15 ended at chi2 5.1 with cohesion 0.0047 (truth 0.0058) against 24.7 and
+    0.0012 from the warm start.
     The second fit costs as many runs again, so it runs only when the first did not
     converge, and not when ``restart`` changes nothing.
 
