@@ -19,16 +19,17 @@ from dem.contact_laws import sign
 @njit(cache=True)
 def integrate_free(fx, fy, mz, x, y, vx, vy, w, th, inv_m, inv_I, clump, xref, yref, ih2,
                    gx, gy, alpha, dt, lo, hi):
-    """Sum the chunk buffers of balls lo..hi-1, advance the free ones, keep member sums.
+    """Sum the chunk buffers of the free balls among lo..hi-1 and advance them.
 
-    The buffers are left zeroed for the next step's forces (a clump member's sum, kept in
-    ``fx[0]`` etc., is cleared by :func:`integrate_clumps`): one pass over them instead of a
-    pass to clear and one to read.
+    The buffers are left zeroed for the next step's forces: one pass over them instead of a
+    pass to clear and one to read. A clump member's buffers are summed and cleared by
+    :func:`integrate_clumps`, which visits its members anyway: summed here, on two threads,
+    they made this pass 23 us of the paper pour's 180 us step (8,000 members; now 5-7 us).
     """
     C = fx.shape[0]
     dmax = 0.0
     for i in range(lo, hi):
-        if C == 1 and clump[i] >= 0:
+        if clump[i] >= 0:
             continue
         fxi = fx[0, i]
         fyi = fy[0, i]
@@ -40,11 +41,6 @@ def integrate_free(fx, fy, mz, x, y, vx, vy, w, th, inv_m, inv_I, clump, xref, y
             fx[b, i] = 0.0
             fy[b, i] = 0.0
             mz[b, i] = 0.0
-        if clump[i] >= 0:
-            fx[0, i] = fxi
-            fy[0, i] = fyi
-            mz[0, i] = mzi
-            continue
         fx[0, i] = 0.0
         fy[0, i] = 0.0
         mz[0, i] = 0.0
@@ -100,8 +96,9 @@ def rotate(c0, s0, dth):
 def integrate_clumps(fx, fy, mz, x, y, vx, vy, w, th, xref, yref, ih2, cx, cy, cvx, cvy, cw,
                      cth, ccs, csn, c_inv_m, c_inv_I, c_start, c_count, c_members, dx0, dy0, gx,
                      gy, alpha, dt, lo, hi):
-    """Advance rigid clumps lo..hi-1 from their members' summed forces (in ``fx[0]`` etc.,
-    cleared once read).
+    """Advance rigid clumps lo..hi-1 from their members' forces, summed over the chunk
+    buffers ``fx[b]`` etc. (cleared once read; in the order :func:`integrate_free` sums a
+    free ball's).
 
     ``ccs``/``csn`` hold cos and sin of each clump's angle ``cth``, advanced by
     :func:`rotate`; the members are placed from them.
@@ -109,6 +106,7 @@ def integrate_clumps(fx, fy, mz, x, y, vx, vy, w, th, xref, yref, ih2, cx, cy, c
     # two passes: the clumps' own update, then their members. One pass was 9 % slower on
     # 500 four-ball clumps: an iteration was too long for the processor to overlap the next
     # one's rotation (a chain of dependent multiplications) with this one's member stores.
+    C = fx.shape[0]
     fx0 = fx[0]
     fy0 = fy[0]
     mz0 = mz[0]
@@ -124,12 +122,20 @@ def integrate_clumps(fx, fy, mz, x, y, vx, vy, w, th, xref, yref, ih2, cx, cy, c
             i = c_members[q]
             fxi = fx0[i]
             fyi = fy0[i]
-            fxc += fxi
-            fyc += fyi
-            mzc += mz0[i] + (x[i] - cxk) * fyi - (y[i] - cyk) * fxi
+            mzi = mz0[i]
             fx0[i] = 0.0
             fy0[i] = 0.0
             mz0[i] = 0.0
+            for b in range(1, C):
+                fxi += fx[b, i]
+                fyi += fy[b, i]
+                mzi += mz[b, i]
+                fx[b, i] = 0.0
+                fy[b, i] = 0.0
+                mz[b, i] = 0.0
+            fxc += fxi
+            fyc += fyi
+            mzc += mzi + (x[i] - cxk) * fyi - (y[i] - cyk) * fxi
         im = c_inv_m[k]
         if alpha > 0.0:
             fgx = fxc + gx / im
