@@ -90,6 +90,12 @@ def build_sim(x, y, r, width, top, threads=1):
     return sim
 
 
+#: On several threads the disks are renumbered along space every this many steps
+#: (``Simulation.renumber``), as LAMMPS sorts its atoms every 1,000 steps by default
+#: (``atom_modify sort``).
+SORT_EVERY = 1000
+
+
 def run_ours(datafile, steps, threads=1):
     x, y, r, width, top = read_data(datafile)
     sim = build_sim(x, y, r, width, top, threads)
@@ -103,7 +109,14 @@ def run_ours(datafile, steps, threads=1):
     for mark in sorted({min(20_000, steps), steps}):
         if mark <= done:
             continue
-        sim.run(steps=mark - done, check_every=mark - done)
+        if threads > 1:
+            while done < mark:
+                k = min(SORT_EVERY, mark - done)
+                sim.run(steps=k, check_every=k)
+                sim.renumber()
+                done += k
+        else:
+            sim.run(steps=mark - done, check_every=mark - done)
         done = mark
         ke[mark] = sim.translational_kinetic_energy()
     wall = time.perf_counter() - t0

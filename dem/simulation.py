@@ -377,6 +377,23 @@ class Simulation:
         s = int(c["c_start"][cid])
         return c["c_members"][s:s + int(c["c_count"][cid])].copy()
 
+    def renumber(self):
+        """Renumber the balls and clumps along space, row by row (:mod:`dem.renumber`).
+
+        Ball and clump ids change (a clump's members stay together); positions, velocities,
+        the neighbour lists and their contact history are carried over. Worth it on several
+        threads, where a thread's contacts then mostly involve the balls it advances itself.
+        A run renumbered at the same points gives the same result.
+
+        Returns
+        -------
+        numpy.ndarray
+            The new id of every old ball.
+        """
+        from dem.renumber import renumber
+
+        return renumber(self)
+
     def remove_balls(self, ids):
         """Delete free balls (e.g. ones that left the region of interest); returns how many.
 

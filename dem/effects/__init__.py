@@ -9,6 +9,10 @@ An effect is a small class registered with :func:`register_effect`. It declares
   see docs/effects_guide.md);
 - ``n_history``: number of per-contact history slots it owns (kept across steps, zeroed when
   the contact opens);
+- ``history_swap``: per slot, the factor its value takes when the pair's two balls trade
+  places in the list (+1 for a value symmetric in the two, -1 for one that follows
+  ``i - j``), so :meth:`dem.Simulation.renumber` can carry it; ``None`` (unknown) makes
+  ``renumber`` refuse while the effect is on;
 - ``defaults``: parameter names and default values (``None`` = required);
 - ``pack(params, sim) -> np.ndarray`` turning the parameters into the float64 array the kernel
   reads;
@@ -31,6 +35,7 @@ class Effect:
     kind = "contact"
     kernel = None
     n_history = 0
+    history_swap = None
     defaults = {}
     #: True if the effect never adds mechanical energy (the run's energy blow-up check stays on)
     dissipative = False

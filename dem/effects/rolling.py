@@ -55,6 +55,8 @@ class RollingResistance(Effect):
     kernel = rolling_contact
     dissipative = True
     n_history = 1
+    # the spring moment follows w_i - w_j
+    history_swap = (-1.0,)
     defaults = {"mu_r": None, "eta_r": 0.3, "walls": True}
 
     def validate(self):

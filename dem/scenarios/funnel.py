@@ -398,7 +398,11 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
     wall_pour = math.nan
     log.append(f"fill: {fill_s:.3f} s simulated, {sim.step} steps")
 
-    # -- pour
+    # -- pour; on several threads the grains are renumbered along space at each check, so a
+    # thread's contacts mostly involve the grains it advances itself (dem.renumber)
+    renumber = threads > 1
+    if renumber:
+        sim.renumber()
     sim.remove_wall(gate)
     t_open = sim.time
     pe_open = sim.potential_energy()
@@ -415,6 +419,8 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
         t_a = time.perf_counter()
         sim.run(steps=steps_for(check_interval))
         escaped += sum(sim.remove_outside(*escape))
+        if renumber:
+            sim.renumber()
         t_b = time.perf_counter()
         snap = sim.snapshot()
         mask_in = (snap.y > y_gate - 0.5 * spacing) & (np.abs(snap.x) < 0.5 * g.top_diameter

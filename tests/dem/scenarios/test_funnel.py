@@ -95,6 +95,27 @@ def test_funnel_pour_accounts_for_every_grain_and_settles():
     assert np.all(np.abs(res.x[res.on_plate]) <= 0.2)
 
 
+def test_two_thread_pour_renumbers_and_repeats_itself():
+    # on two threads the grains are renumbered along space at each check (dem.renumber):
+    # the pour still accounts for every grain, and the same pour twice is the same to the bit
+    rng = np.random.default_rng(1)
+    n = 40
+    grains = GrainSet(radius=rng.uniform(0.21e-3, 0.595e-3, n),
+                      template=np.zeros(n, dtype=int), templates=(_two_ball_template(),),
+                      density=2630.0)
+    runs = [funnel_pour(grains, friction=0.6, base_friction=0.4, contact=SOFT,
+                        geometry=FunnelGeometry(drop_height=0.04), settle_ke_fraction=1e-3,
+                        max_time=2.0, fill_time_max=0.03, seed=2, threads=2)
+            for _ in range(2)]
+    a, b = runs
+    assert a.settled and a.left_in_funnel == 0
+    assert a.lost + len(set(a.clump[a.on_plate])) == n
+    assert np.array_equal(a.x, b.x) and a.steps == b.steps
+    # renumbered: a clump's two members are next to each other, ids in clump order
+    assert np.all(a.clump[0::2] == a.clump[1::2])
+    assert np.all(np.diff(a.clump[0::2]) == 1)
+
+
 def test_peers_pour_inserts_in_batches_and_settles():
     rng = np.random.default_rng(0)
     r = rng.uniform(0.42e-3, 1.19e-3, 60)
