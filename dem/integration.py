@@ -16,6 +16,26 @@ from numba import njit
 from dem.contact_laws import sign
 
 
+@njit(cache=True, inline="always")
+def take_forces(fx, fy, mz, i):
+    """Ball ``i``'s force and moment summed over the chunk buffers (chunk 0 first), which
+    are left zeroed for the next step."""
+    fxi = fx[0, i]
+    fyi = fy[0, i]
+    mzi = mz[0, i]
+    fx[0, i] = 0.0
+    fy[0, i] = 0.0
+    mz[0, i] = 0.0
+    for b in range(1, fx.shape[0]):
+        fxi += fx[b, i]
+        fyi += fy[b, i]
+        mzi += mz[b, i]
+        fx[b, i] = 0.0
+        fy[b, i] = 0.0
+        mz[b, i] = 0.0
+    return fxi, fyi, mzi
+
+
 @njit(cache=True)
 def integrate_free(fx, fy, mz, x, y, vx, vy, w, th, inv_m, inv_I, clump, xref, yref, ih2,
                    gx, gy, alpha, dt, lo, hi):
@@ -26,24 +46,11 @@ def integrate_free(fx, fy, mz, x, y, vx, vy, w, th, inv_m, inv_I, clump, xref, y
     :func:`integrate_clumps`, which visits its members anyway: summed here, on two threads,
     they made this pass 23 us of the paper pour's 180 us step (8,000 members; now 5-7 us).
     """
-    C = fx.shape[0]
     dmax = 0.0
     for i in range(lo, hi):
         if clump[i] >= 0:
             continue
-        fxi = fx[0, i]
-        fyi = fy[0, i]
-        mzi = mz[0, i]
-        for b in range(1, C):
-            fxi += fx[b, i]
-            fyi += fy[b, i]
-            mzi += mz[b, i]
-            fx[b, i] = 0.0
-            fy[b, i] = 0.0
-            mz[b, i] = 0.0
-        fx[0, i] = 0.0
-        fy[0, i] = 0.0
-        mz[0, i] = 0.0
+        fxi, fyi, mzi = take_forces(fx, fy, mz, i)
         if alpha > 0.0:
             fgx = fxi + gx / inv_m[i]
             fgy = fyi + gy / inv_m[i]
@@ -106,10 +113,6 @@ def integrate_clumps(fx, fy, mz, x, y, vx, vy, w, th, xref, yref, ih2, cx, cy, c
     # two passes: the clumps' own update, then their members. One pass was 9 % slower on
     # 500 four-ball clumps: an iteration was too long for the processor to overlap the next
     # one's rotation (a chain of dependent multiplications) with this one's member stores.
-    C = fx.shape[0]
-    fx0 = fx[0]
-    fy0 = fy[0]
-    mz0 = mz[0]
     for k in range(lo, hi):
         s = c_start[k]
         e = s + c_count[k]
@@ -120,19 +123,7 @@ def integrate_clumps(fx, fy, mz, x, y, vx, vy, w, th, xref, yref, ih2, cx, cy, c
         mzc = 0.0
         for q in range(s, e):
             i = c_members[q]
-            fxi = fx0[i]
-            fyi = fy0[i]
-            mzi = mz0[i]
-            fx0[i] = 0.0
-            fy0[i] = 0.0
-            mz0[i] = 0.0
-            for b in range(1, C):
-                fxi += fx[b, i]
-                fyi += fy[b, i]
-                mzi += mz[b, i]
-                fx[b, i] = 0.0
-                fy[b, i] = 0.0
-                mz[b, i] = 0.0
+            fxi, fyi, mzi = take_forces(fx, fy, mz, i)
             fxc += fxi
             fyc += fyi
             mzc += mzi + (x[i] - cxk) * fyi - (y[i] - cyk) * fxi

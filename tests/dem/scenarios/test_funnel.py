@@ -73,15 +73,24 @@ def _two_ball_template():
     return np.array([[-0.5 * s, 0, s], [0.5 * s, 0, s]])
 
 
-def test_funnel_pour_accounts_for_every_grain_and_settles():
+def _forty_grains(n=40):
+    """Forty two-ball grains of No.16-No.40 sizes (radii 0.21-0.595 mm)."""
     rng = np.random.default_rng(1)
+    return GrainSet(radius=rng.uniform(0.21e-3, 0.595e-3, n),
+                    template=np.zeros(n, dtype=int), templates=(_two_ball_template(),),
+                    density=2630.0)
+
+
+def _pour_forty(threads=1):
+    """The forty grains poured 40 mm and settled to KE < 1e-3 of the PE released."""
+    return funnel_pour(_forty_grains(), friction=0.6, base_friction=0.4, contact=SOFT,
+                       geometry=FunnelGeometry(drop_height=0.04), settle_ke_fraction=1e-3,
+                       max_time=2.0, fill_time_max=0.03, seed=2, threads=threads)
+
+
+def test_funnel_pour_accounts_for_every_grain_and_settles():
     n = 40
-    grains = GrainSet(radius=rng.uniform(0.21e-3, 0.595e-3, n),
-                      template=np.zeros(n, dtype=int), templates=(_two_ball_template(),),
-                      density=2630.0)
-    res = funnel_pour(grains, friction=0.6, base_friction=0.4, contact=SOFT,
-                      geometry=FunnelGeometry(drop_height=0.04), settle_ke_fraction=1e-3,
-                      max_time=2.0, fill_time_max=0.03, seed=2)
+    res = _pour_forty()
     assert res.n_grains == n and res.n_disks == 2 * n
     assert res.settled and not res.jammed and res.left_in_funnel == 0
     # the stop criterion held: KE < 1e-3 of the potential energy released
@@ -98,16 +107,8 @@ def test_funnel_pour_accounts_for_every_grain_and_settles():
 def test_two_thread_pour_renumbers_and_repeats_itself():
     # on two threads the grains are renumbered along space at each check (dem.renumber):
     # the pour still accounts for every grain, and the same pour twice is the same to the bit
-    rng = np.random.default_rng(1)
     n = 40
-    grains = GrainSet(radius=rng.uniform(0.21e-3, 0.595e-3, n),
-                      template=np.zeros(n, dtype=int), templates=(_two_ball_template(),),
-                      density=2630.0)
-    runs = [funnel_pour(grains, friction=0.6, base_friction=0.4, contact=SOFT,
-                        geometry=FunnelGeometry(drop_height=0.04), settle_ke_fraction=1e-3,
-                        max_time=2.0, fill_time_max=0.03, seed=2, threads=2)
-            for _ in range(2)]
-    a, b = runs
+    a, b = _pour_forty(threads=2), _pour_forty(threads=2)
     assert a.settled and a.left_in_funnel == 0
     assert a.lost + len(set(a.clump[a.on_plate])) == n
     assert np.array_equal(a.x, b.x) and a.steps == b.steps
