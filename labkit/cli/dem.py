@@ -83,7 +83,12 @@ def add_run_options(p, default_seeds: int | None = 3) -> None:
                    help="Dask scheduler address (tcp://host:8786): run on that cluster "
                         "instead of the local process pool")
     p.add_argument("--workers", type=int, default=None,
-                   help="local worker processes (default: all cores)")
+                   help="local worker processes (default: all cores over --threads)")
+    p.add_argument("--threads", type=int, default=1,
+                   help="threads of each run (default 1: with several runs queued, a run a "
+                        "core pays more; 2 shortens a single large run, e.g. a paper pour "
+                        "from 91 to 58 s here). Runs of another thread count are stored "
+                        "apart: their forces sum in another order")
     p.add_argument("--store", metavar="SQLITE", default=None,
                    help="run store (default OUT/runs.sqlite); finished runs are reused")
 
@@ -168,9 +173,12 @@ def config_from_args(args):
 
 def run_kwargs(args, out: Path) -> dict:
     """Keywords for :func:`labkit.simulate.run_many` from the run options."""
+    threads = getattr(args, "threads", 1)
+    if threads is None or threads < 1:
+        raise InputError(f"--threads must be >= 1, got {threads}", field="--threads")
     return {"scheduler": args.scheduler, "workers": args.workers,
             "store": Path(args.store) if args.store else out / "runs.sqlite",
-            "log_dir": out / "logs", "progress": True}
+            "log_dir": out / "logs", "progress": True, "threads": threads}
 
 
 def register(subparsers) -> None:
@@ -295,7 +303,7 @@ def run_repose_cmd(args) -> int:
            "target_se_deg": target, "target_reached": reached,
            "angles_deg": [r.mean_deg for r in runs], "seed_list": [r.seed for r in runs],
            "flank_band": list(flank_band(cfg.resolved())),
-           "particles": s["particles"], "wall_s": wall,
+           "particles": s["particles"], "wall_s": wall, "threads": kw["threads"],
            "run_wall_s": [r.wall_s for r in runs], "cached": [r.cached for r in runs],
            "config": cfg.to_dict(), "config_hash": cfg.hash(), "images": images, "vtk": vtks,
            "runs": [r.to_dict() for r in runs]}

@@ -90,6 +90,10 @@ class Calibration:
     extra: dict = field(default_factory=dict)
 
 
+#: The keywords of :func:`labkit.simulate.run_many` the calibrations pass on.
+RUN_KEYWORDS = ("scheduler", "store", "progress", "workers", "log_dir", "threads")
+
+
 def _stats(angles):
     a = np.asarray(angles, dtype=float)
     a = a[np.isfinite(a)]
@@ -252,12 +256,11 @@ def calibrate_config(config: ReposeConfig, target_deg: float, param: str = "fric
                      bracket=(0.2, 1.0), seeds=3, **kwargs) -> Calibration:
     """:func:`calibrate` with the DEM: ``config`` with ``param`` set, run over ``seeds``.
 
-    Keywords ``scheduler, store, progress, workers, log_dir`` go to
+    Keywords ``scheduler, store, progress, workers, log_dir, threads`` go to
     :func:`~labkit.simulate.run_many`; the others to :func:`calibrate`.
     """
     config.get(param)  # validates the name
-    run_kw = {k: kwargs.pop(k) for k in ("scheduler", "store", "progress", "workers",
-                                         "log_dir") if k in kwargs}
+    run_kw = {k: kwargs.pop(k) for k in RUN_KEYWORDS if k in kwargs}
     run_kw.setdefault("progress", False)
     return calibrate(_evaluator(config, param, seeds, run_kw), target_deg, bracket,
                      param=param, **kwargs)
@@ -384,8 +387,7 @@ def ridge_config(config: ReposeConfig, target_deg: float, param_a: str, bracket_
     """:func:`calibration_ridge` with the DEM (``run_many`` keywords as in
     :func:`calibrate_config`)."""
     config.get(param_a)
-    run_kw = {k: kwargs.pop(k) for k in ("scheduler", "store", "progress", "workers",
-                                         "log_dir") if k in kwargs}
+    run_kw = {k: kwargs.pop(k) for k in RUN_KEYWORDS if k in kwargs}
     run_kw.setdefault("progress", False)
 
     def evaluate2(a, b):

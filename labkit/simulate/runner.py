@@ -503,12 +503,14 @@ def _drum_run(config, cfg, seed, grains, spec, effects, *, keep_arrays, png_path
 
 
 def _task(payload):
-    """Worker entry point: (config dict, seed) -> (result dict, arrays, log text)."""
-    cfg_dict, seed = payload
+    """Worker entry point: (config dict, seed[, threads]) -> (result dict, arrays, log
+    text)."""
+    cfg_dict, seed, *rest = payload
+    threads = int(rest[0]) if rest else 1
     os.environ.setdefault("LABKIT_PROGRESS", "0")
     t0 = time.perf_counter()
     try:
-        run = run_repose(ReposeConfig.from_dict(cfg_dict), seed)
+        run = run_repose(ReposeConfig.from_dict(cfg_dict), seed, threads=threads)
     except Exception as exc:  # reported, not stored: a failed run is retried next time
         return {"error": f"{type(exc).__name__}: {exc}", "seed": seed,
                 "wall_s": time.perf_counter() - t0}, None, ""
@@ -519,7 +521,7 @@ def _task(payload):
 # ----------------------------------------------------------------------------- many runs
 def run_many(configs, seeds, scheduler=None, store=None, progress: bool = True, *,
              workers: int | None = None, log_dir=None, fail_fast: bool = False,
-             task=None) -> list[ReposeRun]:
+             task=None, threads: int = 1) -> list[ReposeRun]:
     """Run every configuration with every seed; reuse stored runs; return in input order.
 
     Parameters
@@ -543,6 +545,13 @@ def run_many(configs, seeds, scheduler=None, store=None, progress: bool = True, 
     task : callable, optional
         Replaces the worker function (payload -> (result, arrays, log)); for engines other
         than :func:`run_repose`.
+    threads : int
+        Threads of each run (default 1). One thread a run and a run a core pay most when
+        several runs are queued (two processes 2.0x on the 2-core machine, two threads
+        1.6x on the paper pour); more threads shorten a single large run. A run's result
+        depends on its thread count (the order its forces sum in), so the store keeps runs
+        of other thread counts apart, and ``workers`` defaults to the cores over
+        ``threads``.
 
     Returns
     -------
@@ -558,12 +567,18 @@ def run_many(configs, seeds, scheduler=None, store=None, progress: bool = True, 
     if store is not None and not isinstance(store, RunStore):
         store = RunStore(store)
     task = task or _task
+    threads = int(threads)
+    if threads < 1:
+        raise InputError(f"threads must be >= 1, got {threads}", field="threads")
     version = code_version()
     jobs = []
     for cfg in configs:
         h = config_hash(cfg)
+        # a run on several threads sums its forces in another order: its own key (one
+        # thread keeps the key it always had)
+        kh = h if threads == 1 else f"{h}/threads={threads}"
         for s in seeds:
-            jobs.append((cfg, int(s), h, run_key(h, s, version)))
+            jobs.append((cfg, int(s), h, run_key(kh, s, version)))
     results: dict[int, ReposeRun] = {}
     todo = []
     for i, (_cfg, _s, _h, key) in enumerate(jobs):
@@ -598,13 +613,14 @@ def run_many(configs, seeds, scheduler=None, store=None, progress: bool = True, 
         if pbar is not None:
             pbar.update(1)
 
-    payloads = {i: (jobs[i][0].to_dict(), jobs[i][1]) for i in todo}
+    payloads = {i: (jobs[i][0].to_dict(), jobs[i][1]) + ((threads,) if threads > 1 else ())
+                for i in todo}
     try:
         if todo:
             if scheduler is not None:
                 _run_dask(scheduler, task, payloads, finish)
             else:
-                n_work = min(workers or os.cpu_count() or 1, len(todo))
+                n_work = min(workers or max(1, (os.cpu_count() or 1) // threads), len(todo))
                 if n_work <= 1:
                     for i in todo:
                         finish(i, task(payloads[i]))

@@ -29,6 +29,26 @@ def test_dem_repose_json_files_and_resume(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["cached"] == [True, True]
 
 
+def test_dem_repose_threads_are_stored_apart_and_repeat(tmp_path, capsys):
+    # a run on two threads sums its forces in another order: it is stored under its own
+    # key (the one-thread run is not reused for it), and the same two-thread run again
+    # comes from the store with the same angle
+    out = tmp_path / "t"
+    base = ["dem", "repose", "--sand", "Sile", "--grading", "uniform", "--friction", "0.6",
+            "--particles", "40", "--seeds", "1", "--out", str(out), "--json"]
+    assert main(base) == 0
+    one = json.loads(capsys.readouterr().out)
+    assert main(base + ["--threads", "2"]) == 0
+    two = json.loads(capsys.readouterr().out)
+    assert one["threads"] == 1 and two["threads"] == 2
+    assert one["cached"] == [False] and two["cached"] == [False]
+    assert main(base + ["--threads", "2"]) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert again["cached"] == [True] and again["mean_deg"] == two["mean_deg"]
+    assert main(base + ["--threads", "0"]) == 2
+    assert "--threads must be >= 1" in capsys.readouterr().err
+
+
 def test_dem_repose_human_output_and_set_option(tmp_path, capsys):
     argv = ["dem", "repose", "--particles", "40", "--seeds", "1", "--workers", "1",
             "--set", "effects.rolling_resistance.mu_r=0.1", "--out", str(tmp_path)]
