@@ -68,12 +68,12 @@ def renumber(sim) -> np.ndarray:
     if nc:
         mem = b["clump"] >= 0
         b["clump"][mem] = newc[b["clump"][mem]]
-        members = [c["c_members"][c["c_start"][k]:c["c_start"][k] + c["c_count"][k]]
-                   for k in corder]
         for key in list(c):
             if key not in ("c_start", "c_members"):
                 c[key] = c[key][corder]
-        c["c_members"] = newb[np.concatenate(members)]
+        # the new numbering holds each clump's members one after the other, clumps in their
+        # new order: the member list is the members' ids in order
+        c["c_members"] = np.flatnonzero(mem).astype(np.int64)
         c["c_start"] = np.concatenate([[0], np.cumsum(c["c_count"])[:-1]]).astype(np.int64)
 
     L = sim._lists
