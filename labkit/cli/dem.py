@@ -173,8 +173,8 @@ def config_from_args(args):
 
 def run_kwargs(args, out: Path) -> dict:
     """Keywords for :func:`labkit.simulate.run_many` from the run options."""
-    threads = getattr(args, "threads", 1)
-    if threads is None or threads < 1:
+    threads = args.threads
+    if threads < 1:
         raise InputError(f"--threads must be >= 1, got {threads}", field="--threads")
     return {"scheduler": args.scheduler, "workers": args.workers,
             "store": Path(args.store) if args.store else out / "runs.sqlite",
