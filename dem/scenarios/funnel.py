@@ -431,8 +431,10 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
         wall_checks += time.perf_counter() - t_b
         if grains_in != last_count:
             last_count, last_change = grains_in, now
-        if grains_in == 0:
-            if math.isnan(pour_s):
+        if grains_in == 0 or lifted:
+            # once the funnel is lifted away its region may hold the top of the heap (or a
+            # cohesive plug that came down with it), so the pile settles with grains there
+            if grains_in == 0 and math.isnan(pour_s):
                 pour_s = now - t_open
                 wall_pour = time.perf_counter() - t_wall - wall_fill
                 log.append(f"funnel empty after {pour_s:.3f} s, {taps} tap(s)")

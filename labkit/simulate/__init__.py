@@ -65,7 +65,13 @@ from labkit.simulate.calibrate import (
     pfc2d_calibrated,
     ridge_config,
 )
-from labkit.simulate.config import PRESETS, ContactParams, ReposeConfig, config_hash
+from labkit.simulate.config import (
+    PRESETS,
+    ContactParams,
+    ReposeConfig,
+    bond_surface_energy,
+    config_hash,
+)
 from labkit.simulate.precision import run_to_precision, seed_policy
 from labkit.simulate.runner import (
     ReposeRun,
@@ -98,7 +104,7 @@ from labkit.simulate.sweep import (
 )
 
 __all__ = [
-    "ReposeConfig", "ContactParams", "PRESETS", "config_hash",
+    "ReposeConfig", "ContactParams", "PRESETS", "config_hash", "bond_surface_energy",
     "ReposeRun", "run_repose", "run_many", "summarise_seeds", "run_to_precision",
     "seed_policy", "check_heap", "flank_band",
     "RunStore", "code_version", "run_key",

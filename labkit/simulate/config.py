@@ -75,7 +75,8 @@ from labkit.simulate.sample import (
 )
 
 __all__ = ["ContactParams", "ReposeConfig", "PRESETS", "DEFAULT_FLANK_BAND", "config_hash",
-           "pile_height_mm", "preset_value", "heap_height_d50", "mass_median_mm"]
+           "pile_height_mm", "preset_value", "heap_height_d50", "mass_median_mm",
+           "bond_surface_energy"]
 
 
 def _positive(name, value):
@@ -233,6 +234,40 @@ def mass_median_mm(gradation, size_convention: str = "diameter") -> float:
             break
         acc += w
     return d50 * (2.0 if size_convention == "radius" else 1.0)
+
+
+def bond_surface_energy(bond: float, gradation, size_convention: str = "diameter",
+                        density_kg_m3: float = 2650.0, gravity_m_s2: float = 9.81) -> float:
+    """Surface energy (J/m^2) at which the cohesion effect's pull-off between two grains of
+    the mass-median size is ``bond`` times one grain's weight (the granular Bond number).
+
+    The effect's DMT pull-off is ``F_c = 4 pi gamma R*`` with ``R* = r / 2`` for two equal
+    grains of radius ``r``, so ``F_c = 2 pi gamma r``; the engine weighs a grain as a
+    sphere, ``W = rho g 4/3 pi r^3``. ``Bo = F_c / W = 1.5 gamma / (rho g r^2)``, hence
+    ``gamma = Bo rho g r^2 / 1.5``. One surface energy means very different cohesion for
+    fine and coarse sands (``Bo`` goes as ``1 / r^2``); a Bond number means the same.
+
+    Parameters
+    ----------
+    bond : float
+        Bond number ``F_c / W``, dimensionless.
+    gradation : sequence of (lo_mm, hi_mm, mass_fraction)
+        The grains' gradation; ``r`` is half its mass-median size (:func:`mass_median_mm`).
+    size_convention : {"diameter", "radius"}
+        Sieve opening = grain diameter or radius (the thesis).
+    density_kg_m3, gravity_m_s2 : float
+        Grain density, kg/m^3, and gravity, m/s^2.
+
+    Examples
+    --------
+    Uniform No.16-40 (0.42-1.19 mm): D50 = 0.805 mm, r = 0.4025 mm;
+    gamma = 1 * 2650 * 9.81 * (4.025e-4)^2 / 1.5 = 2.808e-3 J/m^2:
+
+    >>> round(bond_surface_energy(1.0, ((0.42, 1.19, 1.0),)), 6)
+    0.002808
+    """
+    r = 0.5e-3 * mass_median_mm(gradation, size_convention)
+    return float(bond) * float(density_kg_m3) * float(gravity_m_s2) * r * r / 1.5
 
 
 def heap_height_d50(gradation, count: int, size_convention: str = "diameter") -> float:

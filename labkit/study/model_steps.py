@@ -3,11 +3,14 @@ model against every measurement, and the diagnosis of the missing effect (whole 
 
 from __future__ import annotations
 
+import statistics
+
 from labkit.errors import ComputationError, InputError
 from labkit.study.lab_steps import _lab_rows, _need_file
 from labkit.study.loop import verdict_text
 
-__all__ = ["DEM_SETTINGS", "CANDIDATES", "sample_config", "study_model"]
+__all__ = ["DEM_SETTINGS", "CANDIDATES", "sample_config", "study_model", "cohesion_bounds",
+           "COHESION_PROBE_BOND", "COHESION_UPPER_BOND"]
 
 #: DEM effort per preset used by the study: friction points of the Table 7.2/7.3 sweep,
 #: seeds per point, Gauss-Newton steps of the base fit and of the re-fit after an effect is
@@ -151,9 +154,59 @@ CANDIDATES = {
                            "probe": 0.1, "lower": 0.0, "upper": 1.0},
     "base_friction": {"param": "base_friction", "off": "friction", "probe": 0.2,
                       "lower": 0.0, "upper": 1.5},
+    # probe and upper are placeholders: study_model sets them from the study's grains by
+    # their Bond number (cohesion_bounds)
     "cohesion": {"param": "effects.cohesion.surface_energy", "off": 0.0, "probe": 0.002,
                  "lower": 0.0, "upper": 1.0},
 }
+
+#: Bond numbers (pull-off / grain weight) of the cohesion candidate's probe, for the
+#: study's median sample, and of its upper bound, for its finest sample. Measured on the
+#: quick funnel (Meric uniform, friction 0.65, one seed each; session 17 of
+#: benchmarks/README.md): Bo 0 / 1 / 3 / 10 / 30 / 100 -> 26.0 / 27.7 / 29.4 / 42.3 / 60.0
+#: / 61.2 deg. Bo 3 moves the heap clearly past seed scatter; the response saturates by
+#: Bo 30, and a fixed 1.0 J/m^2 bound (Bo ~ 350 there) let the line search pour plugs that
+#: jammed the funnel for 60 % of the README's main command.
+COHESION_PROBE_BOND = 3.0
+COHESION_UPPER_BOND = 30.0
+
+
+def _sig3(x: float) -> float:
+    return float(f"{x:.3g}")
+
+
+def cohesion_bounds(samples) -> dict:
+    """The cohesion candidate's probe and upper bound (J/m^2) for a study's samples.
+
+    Parameters
+    ----------
+    samples : iterable of dict
+        Per sample, ``gradation`` ((lo_mm, hi_mm, fraction) rows), optional
+        ``size_convention`` and ``density_kg_m3`` (kg/m^3, default 2650).
+
+    Returns
+    -------
+    dict
+        ``probe``: :data:`COHESION_PROBE_BOND` times the median sample's Bond-1 surface
+        energy; ``upper``: :data:`COHESION_UPPER_BOND` times the finest sample's, at least
+        three probes (3 significant digits each).
+
+    Examples
+    --------
+    One uniform 0.42-1.19 mm sand: Bond 1 at 2.808e-3 J/m^2 (``bond_surface_energy``), so
+    probe 3 * 2.808e-3 = 8.42e-3 and upper 30 * 2.808e-3 = 8.42e-2:
+
+    >>> cohesion_bounds([{"gradation": ((0.42, 1.19, 1.0),)}])
+    {'probe': 0.00842, 'upper': 0.0842}
+    """
+    from labkit.simulate import bond_surface_energy
+
+    g1 = sorted(bond_surface_energy(1.0, s["gradation"], s.get("size_convention") or "diameter",
+                                    s.get("density_kg_m3") or 2650.0) for s in samples)
+    if not g1:
+        raise ValueError("cohesion_bounds needs at least one sample")
+    probe = _sig3(COHESION_PROBE_BOND * statistics.median(g1))
+    return {"probe": probe, "upper": _sig3(max(COHESION_UPPER_BOND * g1[0], 3.0 * probe))}
 
 
 def _validate_inputs(ctx, target):
@@ -166,6 +219,18 @@ def _validate_inputs(ctx, target):
             "model": ctx.study.model.to_dict(ctx.study.root),
             "repeatability_deg": ctx.study.repeatability_deg, "seed": ctx.study.seed,
             "options": ctx.options}
+
+
+def _bond_samples(ctx, sands, upstream):
+    """Each sample's gradation, size convention and density, as the runs resolve them."""
+    out = []
+    for sand in sands:
+        up = {k: v[sand] for k, v in upstream.items() if isinstance(v, dict) and sand in v}
+        for smp in up["sieve"]["samples"]:
+            r = sample_config(ctx, sand, smp["grading"], up).resolved()
+            out.append({"gradation": r.gradation, "size_convention": r.size_convention,
+                        "density_kg_m3": r.density_kg_m3})
+    return out
 
 
 def study_model(ctx, upstream, sands) -> dict:
@@ -208,7 +273,10 @@ def study_model(ctx, upstream, sands) -> dict:
         n_balls = next((v.get("balls_per_clump") for v in lookup.values()), 1)
         cands = []
         for name in model.candidates:
-            if name in CANDIDATES:
+            if name == "cohesion":
+                cands.append({"name": name, **CANDIDATES[name],
+                              **cohesion_bounds(_bond_samples(ctx, sands, upstream))})
+            elif name in CANDIDATES:
                 cands.append({"name": name, **CANDIDATES[name]})
             elif name in ("clump_balls", "balls_per_clump") and n_balls and n_balls > 1:
                 cands.append({"name": "balls_per_clump", "param": "balls_per_clump",

@@ -129,3 +129,17 @@ def test_peers_pour_inserts_in_batches_and_settles():
     # batches of 27 every 23.6 ms: the last (third) batch goes in at >= 2 x 23.6 ms
     assert res.pour_s >= 2 * 6752 * 3.5e-6
     assert res.ke_final < 1e-3 * res.pe_released
+
+
+def test_lifted_funnel_lets_the_heap_settle_with_grains_in_its_region():
+    # a 2 mm drop: the heap grows into the tip and blocks it, so after one tap the funnel is
+    # lifted with 15 grains in its region, which then belong to the heap. The pile settles
+    # there (KE < 1e-3 of the PE released) long before max_time; before the fix the settle
+    # check waited for that region to empty and every such pour ran to max_time unsettled
+    res = funnel_pour(_forty_grains(), friction=0.6, base_friction=0.4, contact=SOFT,
+                      geometry=FunnelGeometry(drop_height=0.002), settle_ke_fraction=1e-3,
+                      max_time=1.0, fill_time_max=0.03, seed=2, max_taps=1)
+    assert res.funnel_lifted and res.taps == 1 and res.left_in_funnel > 0
+    assert res.settled and res.ke_final < 1e-3 * res.pe_released
+    assert res.simulated_s - res.fill_s < 1.0
+    assert any("funnel lifted away" in line for line in res.log)

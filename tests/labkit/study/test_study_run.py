@@ -8,12 +8,15 @@ pycnometer trials average to thesis Table 3.4, the grain photos hold grains of k
 
 import importlib.util
 import json
+import tomllib
 from pathlib import Path
 
 import pandas as pd
 import pytest
 
 from labkit.cli import main
+from labkit.simulate.config import mass_median_mm
+from labkit.simulate.sample import density_from_gs
 from labkit.study import load_study, run_study
 from labkit.study.steps import default_steps
 
@@ -133,6 +136,18 @@ def test_whole_chain_cli_resume_and_browser(make_study, tmp_path):
     assert val["rmse_deg"] == pytest.approx((sum(x * x for x in res) / len(res)) ** 0.5)
     diag = t[("diagnose", "study")]["data"]
     assert diag["verdict"]
+    # the cohesion candidate is sized by the study's own grains (one sample here):
+    # gamma(Bo) = Bo rho g r^2 / 1.5, r = D50 (sieve opening read as a radius), rho = G_s
+    # rho_w; probe at Bo 3, upper bound at Bo 30 (labkit.study.model_steps)
+    with open(out / "steps" / "diagnose" / "study" / "model.toml", "rb") as fh:
+        mdl = tomllib.load(fh)
+    smp = mdl["conditions"]["lookup"]["sample"]["Crushed uniform"]
+    assert smp["size_convention"] == "radius"
+    r = 1e-3 * mass_median_mm(smp["gradation"])
+    g1 = density_from_gs(smp["specific_gravity"]) * 9.81 * r * r / 1.5
+    coh = next(c for c in mdl["candidates"] if c["name"] == "cohesion")
+    assert coh["probe"] == pytest.approx(3 * g1, rel=2e-3)
+    assert coh["upper"] == pytest.approx(30 * g1, rel=2e-3)
     # the effect loop starts from the same base fit and stops for the reason it gives: an
     # effect is added only when the diagnosis names one (then the step after it is there)
     eff = t[("effect", "study")]["data"]
