@@ -101,16 +101,18 @@ class Simulation:
             raise DEMInputError(f"skin: expected a positive length in m, 'auto' or None, "
                                 f"got {skin!r}")
         if int(threads) > 1:
-            # A step has two parallel regions tens of microseconds apart. Threads that sleep
-            # at once between them (OMP_WAIT_POLICY=PASSIVE) paid a wake-up each time: two
-            # threads ran 0.86-0.90x of one at 2,000-8,000 disks; spinning for a bounded
-            # while gave 1.31-1.48x (idle, 2,000-32,000 disks, benchmarks/README.md), and
-            # under load no worse than sleeping (0.51x against 0.44x at load 6 on 2 cores),
-            # where spinning without bound (ACTIVE) gave 0.35x. GNU and LLVM/Intel OpenMP
-            # read different variables; a user's own settings win. Only effective before
-            # the first parallel kernel runs in this process.
+            # A step has two parallel regions tens of microseconds apart. A thread done
+            # first either sleeps (OMP_WAIT_POLICY=PASSIVE: a wake-up each time, two threads
+            # 0.69-1.09x of one idle) or spins, holding its core. Beside one other busy
+            # process a partner descheduled from the other core then finishes only when the
+            # spinner's time slice ends: spinning 100,000 iterations (the setting until
+            # 2026-12-23) ran two threads at 0.02-0.03x of one there, 1,000 at 0.38-0.45x,
+            # while idle 1,000 kept most of the gain (1.17-1.41x against 1.13-1.62x; N
+            # 2,000-8,000 disks, benchmarks/omp_wait.py, benchmarks/README.md). GNU and
+            # LLVM/Intel OpenMP read different variables; a user's own settings win. Only
+            # effective before the first parallel kernel runs in this process.
             if "OMP_WAIT_POLICY" not in os.environ:
-                os.environ.setdefault("GOMP_SPINCOUNT", "100000")
+                os.environ.setdefault("GOMP_SPINCOUNT", "1000")
                 os.environ.setdefault("KMP_BLOCKTIME", "1")
         self.contact = contact
         self.gravity = (float(gravity[0]), float(gravity[1]))
