@@ -165,8 +165,8 @@ CANDIDATES = {
 #: quick funnel (Meric uniform, friction 0.65, one seed each; session 17 of
 #: benchmarks/README.md): Bo 0 / 1 / 3 / 10 / 30 / 100 -> 26.0 / 27.7 / 29.4 / 42.3 / 60.0
 #: / 61.2 deg. Bo 3 moves the heap clearly past seed scatter; the response saturates by
-#: Bo 30, and a fixed 1.0 J/m^2 bound (Bo ~ 350 there) let the line search pour plugs that
-#: jammed the funnel for 60 % of the README's main command.
+#: Bo 30. A fixed 1.0 J/m^2 bound (Bo 87-324 for the sample study's grains) let the line
+#: search pour plugs that jammed the funnel: 453 s, 60 % of the README's main command.
 COHESION_PROBE_BOND = 3.0
 COHESION_UPPER_BOND = 30.0
 
