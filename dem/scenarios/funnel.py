@@ -130,7 +130,9 @@ class PourResult:
     the disks resting above the plate (not on the catch tray). ``settled`` is False when the run
     hit ``max_time`` first; ``jammed`` when grains were left in the funnel. ``peak_overlap`` is the
     largest contact overlap of the run as a fraction of the smaller body radius;
-    ``funnel_lifted`` says the funnel was taken away after ``max_taps`` taps left grains in it.
+    ``funnel_lifted`` says the funnel was taken away after ``max_taps`` taps left grains in it:
+    then ``left_in_funnel`` counts the grains in the region it held, which are part of the heap
+    (``on_plate``), and ``jammed`` is False.
     ``phase_wall_s`` splits the wall time: set-up and fill, pour (gate open to funnel empty),
     settle, and after the gate the engine's stepping against this scenario's checks.
     """
@@ -463,7 +465,10 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
     in_funnel = (snap.y > y_gate - 0.5 * spacing) & (np.abs(snap.x) < 0.5 * g.top_diameter
                                                      + spacing)
     left = _count_grains(snap, in_funnel)
-    on_plate = (snap.y > 0.0) & (np.abs(snap.x) <= L) & ~in_funnel
+    on_plate = (snap.y > 0.0) & (np.abs(snap.x) <= L)
+    if not lifted:
+        # with the funnel gone, grains in its region are the top of the heap: measured with it
+        on_plate &= ~in_funnel
     lost = _count_grains(snap, snap.y < 0.0) + escaped
     log.append(f"end: t={sim.time:.3f} s, steps={sim.step}, KE={ke:.3e} J, "
                f"PE released={released:.3e} J, settled={settled}, lost={lost}")
@@ -478,7 +483,7 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
         phase_wall_s=phases, peak_overlap=float(sim.peak_overlap()), funnel_lifted=lifted,
         steps=int(sim.step), dt=float(dt), simulated_s=float(sim.time), fill_s=float(fill_s),
         pour_s=float(pour_s), settle_s=float(settle_s), taps=taps, lost=lost,
-        left_in_funnel=left, settled=settled, jammed=left > 0, ke_final=float(ke),
+        left_in_funnel=left, settled=settled, jammed=left > 0 and not lifted, ke_final=float(ke),
         pe_released=float(released), wall_s=wall, steps_per_s=sim.step / max(wall, 1e-9),
         snapshot=snap if keep_snapshot else None, log=tuple(log))
 

@@ -141,5 +141,9 @@ def test_lifted_funnel_lets_the_heap_settle_with_grains_in_its_region():
                       max_time=1.0, fill_time_max=0.03, seed=2, max_taps=1)
     assert res.funnel_lifted and res.taps == 1 and res.left_in_funnel > 0
     assert res.settled and res.ke_final < 1e-3 * res.pe_released
+    # those grains are the heap's top, measured with it (they were cut off before): every
+    # grain is on the plate or lost, and none counts as jammed
+    assert not res.jammed
+    assert res.lost + len(set(res.clump[res.on_plate])) == 40
     assert res.simulated_s - res.fill_s < 1.0
     assert any("funnel lifted away" in line for line in res.log)
