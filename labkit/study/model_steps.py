@@ -221,18 +221,6 @@ def _validate_inputs(ctx, target):
             "options": ctx.options}
 
 
-def _bond_samples(ctx, sands, upstream):
-    """Each sample's gradation, size convention and density, as the runs resolve them."""
-    out = []
-    for sand in sands:
-        up = {k: v[sand] for k, v in upstream.items() if isinstance(v, dict) and sand in v}
-        for smp in up["sieve"]["samples"]:
-            r = sample_config(ctx, sand, smp["grading"], up).resolved()
-            out.append({"gradation": r.gradation, "size_convention": r.size_convention,
-                        "density_kg_m3": r.density_kg_m3})
-    return out
-
-
 def study_model(ctx, upstream, sands) -> dict:
     """The validation package's model file (as a dict) for the study: the study's own
     gradation, G_s and clumps per sand and grading (a lookup on a ``sample`` column), the
@@ -242,14 +230,21 @@ def study_model(ctx, upstream, sands) -> dict:
     model = ctx.study.model
     settings = _settings(ctx)
     lookup = {}
+    # each sample's gradation, size convention and density as the runs resolve them (the
+    # cohesion candidate's bounds)
+    bond_samples = []
     for sand in sands:
         up = {k: v[sand] for k, v in upstream.items() if isinstance(v, dict) and sand in v}
         for smp in up["sieve"]["samples"]:
-            cfg = sample_config(ctx, sand, smp["grading"], up).to_dict()
+            rc = sample_config(ctx, sand, smp["grading"], up)
+            cfg = rc.to_dict()
             keep = ("gradation", "size_convention", "specific_gravity", "shape",
                     "clump_library", "balls_per_clump", "preset", *ctx.options)
             lookup[f"{sand} {smp['grading']}"] = {k: cfg[k] for k in keep
                                                   if cfg.get(k) is not None}
+            r = rc.resolved()
+            bond_samples.append({"gradation": r.gradation, "size_convention": r.size_convention,
+                                 "density_kg_m3": r.density_kg_m3})
     lo, hi = model.bounds
     if model.model_file is not None:
         d = read_model(model.model_file).to_dict()
@@ -275,7 +270,7 @@ def study_model(ctx, upstream, sands) -> dict:
         for name in model.candidates:
             if name == "cohesion":
                 cands.append({"name": name, **CANDIDATES[name],
-                              **cohesion_bounds(_bond_samples(ctx, sands, upstream))})
+                              **cohesion_bounds(bond_samples)})
             elif name in CANDIDATES:
                 cands.append({"name": name, **CANDIDATES[name]})
             elif name in ("clump_balls", "balls_per_clump") and n_balls and n_balls > 1:
