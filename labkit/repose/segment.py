@@ -9,6 +9,7 @@ import numpy as np
 
 from labkit.errors import InputError
 from labkit.repose.baseline import Baseline
+from labkit.repose.rim import cut_smooth_strips
 
 __all__ = ["Silhouette", "segment_pile", "segment_pile_intensity", "NoPileError",
            "PileCutError",
@@ -374,8 +375,11 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
     best-scoring rejected blob is cleaned the same way (snap, then the clean-up) and judged
     again (:func:`_best_repaired`; ``method`` then ends in ", cleaned"): the speckle frays
     a texture mask's rim where a flank is shaded, and those bites read as a step or a
-    cliff before the snap that mends them. The outline is then refined on the colours as
-    for the colour segmentation.
+    cliff before the snap that mends them. Last, a smooth strip still joined to the top of
+    the mask (clutter at the sand's brightness and nearly its chroma, thinner than the
+    clean-up's windows) is cut down each column to where the grain speckle begins
+    (:func:`labkit.repose.rim.cut_smooth_strips`; ``method`` then ends in ", rim on the
+    speckle"). The outline is then refined on the colours as for the colour segmentation.
     """
     import cv2
 
@@ -480,7 +484,18 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
     clean = None if repaired else _drop_unlike(mask, rgb, raw, above, base)
     if clean is not None:
         mask = clean[0]
-    if clean is not None or name in ("speckled", "textured"):
+    # a smooth strip of clutter left on a flank (a disc or box at a black sand's
+    # brightness and nearly its chroma, a wall at a grey sand's brightness under a texture
+    # mask's blurred rim) is thinner than the clean-up's windows resolve; down each
+    # column the speckle says where the sand begins
+    inner, _, ring = _rings(mask, above)
+    strip = cut_smooth_strips(mask, resid, _specks(raw, above, ring), above, inner, ring)
+    if strip is not None:
+        strip = _largest_on(strip, inner)
+    if strip is not None and _shape_score(strip, base)[0]:
+        mask = strip
+        name = name + ", rim on the speckle"
+    if clean is not None or strip is not None or name in ("speckled", "textured"):
         bbox = _bbox(mask)
         area = int(mask.sum())
     soft = cv2.GaussianBlur(mask.astype(np.float32), (0, 0), 1.0)
@@ -584,13 +599,21 @@ def _speck_density(raw, above, ring):
     noise's)."""
     import cv2
 
+    w = above.astype(np.float32)
+    sp = _specks(raw, above, ring).astype(np.float32)
+    return cv2.GaussianBlur(sp, (0, 0), UNLIKE_SIGMA_PX) / np.maximum(
+        cv2.GaussianBlur(w, (0, 0), UNLIKE_SIGMA_PX), 1e-3)
+
+
+def _specks(raw, above, ring):
+    """Grain specks above the plate: pixels whose residual from a 3 x 3 median exceeds
+    :data:`UNLIKE_SPECK_K` times the background ring's noise."""
+    import cv2
+
     d = np.abs(raw - cv2.medianBlur(raw, 3))
     dr = d[ring]
     t = UNLIKE_SPECK_K * float(dr[dr <= np.percentile(dr, 75)].mean())
-    w = above.astype(np.float32)
-    sp = ((d > t) & above).astype(np.float32)
-    return cv2.GaussianBlur(sp, (0, 0), UNLIKE_SIGMA_PX) / np.maximum(
-        cv2.GaussianBlur(w, (0, 0), UNLIKE_SIGMA_PX), 1e-3)
+    return (d > t) & above
 
 
 def _drop_unlike(mask, rgb, raw, above, base):

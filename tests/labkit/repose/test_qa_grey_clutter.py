@@ -41,17 +41,26 @@ SANDS = {"Grey": (150, 150, 150), "Black": (70, 68, 66), "White": (215, 215, 210
 #: - black 532: a near-black box behind the lower left flank, into which the speckle mask
 #:   spread 7 px (-1.74 deg before the speckle check); -0.48 / +0.01 off 24.13 / 22.49.
 #: - black 822: a dark cable along the lower right flank, taken by the darker candidate
-#:   (-4.84 deg) and dropped for having none of the sand's specks; -0.07 / -0.47 off
-#:   32.33 / 31.47.
+#:   (-4.84 deg) and dropped for having none of the sand's specks (-0.07 / -0.47 off
+#:   32.33 / 31.47); the strip of it left on the flank is then cut on the speckle:
+#:   -0.10 / -0.37.
 #: - white 811: a lit patch of wall bulging out of the right flank (-1.97 deg), smooth and
-#:   of the wall's tint; +0.02 / +0.30 off 39.69 / 40.13.
+#:   of the wall's tint (+0.02 / +0.30 off 39.69 / 40.13; after the strip cut on the
+#:   speckle +0.03 / +0.18).
 #: - grey 722: the speckle frays the shaded lower right flank (bites 30 px deep: a step of
 #:   15 % of the height), so no candidate passed the shape checks on its raw outline ("no
 #:   pile found"); judged after the brightness snap and clean-up, -0.37 / +0.31 off
-#:   31.77 / 33.35.
+#:   31.77 / 33.35 (-0.35 / +0.31 after the strip cut on the speckle).
+#: - black 1533: a purple-grey disc as dark as the sand, 4-6 chroma units from it (the
+#:   one-colour tolerance is 6), behind the lower left flank; a strip of it 7-10 px deep
+#:   stayed on the flank, thinner than the clean-up's windows (-2.35 deg before the strip
+#:   cut on the speckle); measured -0.78 / -0.25 off 21.35 / 20.00.
+#: (", rim on the speckle": the strip cut of :func:`labkit.repose.rim.cut_smooth_strips`)
+RIM = ", rim on the speckle"
 MEASURED = [(503, "Grey", "speckled"), (500, "Grey", None), (522, "Black", "darker, one colour"),
-            (633, "Grey", "speckled"), (532, "Black", None), (822, "Black", "darker"),
-            (811, "White", "brighter"), (722, "Grey", "speckled, cleaned")]
+            (633, "Grey", "speckled"), (532, "Black", None), (822, "Black", "darker" + RIM),
+            (811, "White", "brighter" + RIM), (722, "Grey", "speckled, cleaned" + RIM),
+            (1533, "Black", "darker, one colour" + RIM)]
 
 
 @pytest.mark.parametrize("seed,sand,method", MEASURED,
