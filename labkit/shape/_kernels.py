@@ -31,6 +31,14 @@ def _solve3(a, b):
 @njit(cache=True)
 def fit_circle_kernel(x, y, iterations, window):
     """Kasa fit refined by Gauss-Newton; returns (cx, cy, r, max |running-mean residual|)."""
+    cx, cy, r, worst, _ = fit_circle_rms_kernel(x, y, iterations, window)
+    return cx, cy, r, worst
+
+
+@njit(cache=True)
+def fit_circle_rms_kernel(x, y, iterations, window):
+    """:func:`fit_circle_kernel` and the RMS of the residuals: (cx, cy, r, max |running-mean
+    residual|, RMS residual)."""
     n = x.shape[0]
     mx = 0.0
     my = 0.0
@@ -80,10 +88,12 @@ def fit_circle_kernel(x, y, iterations, window):
     acc = 0.0
     w = max(window, 1)
     res = np.empty(n)
+    ss = 0.0
     for i in range(n):
         dx = x[i] - mx - a0
         dy = y[i] - my - b0
         res[i] = np.sqrt(dx * dx + dy * dy) - r
+        ss += res[i] * res[i]
     if n <= w:
         w = 1
     for i in range(n):
@@ -94,7 +104,27 @@ def fit_circle_kernel(x, y, iterations, window):
             m = abs(acc / w)
             if m > worst:
                 worst = m
-    return a0 + mx, b0 + my, r, worst
+    return a0 + mx, b0 + my, r, worst, np.sqrt(ss / n)
+
+
+@njit(cache=True)
+def window_rms_kernel(x, y, half, stride):
+    """RMS distance from its fitted circle of each window of ``2 half + 1`` consecutive
+    points of a closed curve, windows centred every ``stride`` points."""
+    n = x.shape[0]
+    m = 2 * half + 1
+    tx = np.empty(m)
+    ty = np.empty(m)
+    out = np.empty((n + stride - 1) // stride)
+    k = 0
+    for c in range(0, n, stride):
+        for j in range(m):
+            q = (c - half + j) % n
+            tx[j] = x[q]
+            ty[j] = y[q]
+        out[k] = fit_circle_rms_kernel(tx, ty, 3, 1)[4]
+        k += 1
+    return out
 
 
 @njit(cache=True)

@@ -19,7 +19,8 @@ inscribed radius. It differs where that method is known to be weak:
   (surface roughness and texture are the third scale of shape, not corners);
 * the grown arc's ends, where the tangent sides leave the circle by less than the
   tolerance, are trimmed before the final fit, which removes the radius bias of a
-  tolerance-based fit; arcs split by one noisy point are merged, slivers dropped;
+  tolerance-based fit; arcs split by one noisy point are merged (while one circle fits
+  them in its largest and in its RMS distance: :data:`MERGE_RMS_FACTOR`), slivers dropped;
 * a bump (the outline turns over an arc and back on its flanks) is not a corner, nor an
   arc whose trimmed remainder is a wiggle far sharper than the arc grown round it
   (:data:`NET_TURN`, :data:`TRIM_GUARD`);
@@ -44,11 +45,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from labkit.shape._kernels import fit_circle_kernel, window_departure_kernel
+from labkit.shape._kernels import (
+    fit_circle_kernel,
+    fit_circle_rms_kernel,
+    window_departure_kernel,
+    window_rms_kernel,
+)
 from labkit.shape.contour import curvature_closed
 from labkit.shape.geometry import Circle
 
-__all__ = ["Corner", "corner_circles", "outline_departure", "roundness_from_corners",
+__all__ = ["Corner", "corner_circles", "outline_departure", "outline_roughness",
+           "roundness_from_corners",
            "CURVATURE_SMOOTHING", "CORNER_CURVATURE", "FIT_TOLERANCE", "FIT_TOLERANCE_PX",
            "CORNER_MAX_RADIUS", "CUT_FRACTION"]
 
@@ -76,8 +83,30 @@ RESIDUAL_WINDOW = 0.0
 #: ... and at least this long in pixels (the image noise is pixel-scale).
 RESIDUAL_WINDOW_PX = 0.0
 #: Neighbouring corners are one corner when a single circle fits both within this many
-#: fit tolerances (an arc whose growth one noisy point stopped).
+#: fit tolerances (an arc whose growth one noisy point stopped) ...
 MERGE_TOLERANCE = 3.0
+#: ... and the RMS distance of the points from that circle is at most this many times the
+#: outline's roughness, the :data:`DEPARTURE_QUANTILE` quantile of the RMS distances from
+#: their fitted circles of its windows of half-length :data:`DEPARTURE_SCALE` r_inscribed
+#: (:func:`outline_roughness`) ... A largest distance is the tail of the roughness and
+#: allows a systematic departure almost as large (rough rounded hexagons of R 0.65 at
+#: 70 px: about +-1.8 px under a 2-3 px tolerance); an RMS adds them. Measured on rough
+#: discs (1 px RMS, 70 px; benchmarks/shape_real_photos.py seed sets 1 / 2 and single
+#: discs): a circle fitted to a grown or merged arc, up to the whole outline, leaves at most
+#: 6.2 times that roughness (6.13); merged arcs of rough rounded hexagons and irregular grains of
+#: R 0.55-0.9 that read as one circle leave 5-12 times it. Seed sets 1 / 2: rough rims mean
+#: abs(R error) 0.043 / 0.066 without, 0.035 / 0.04996 with 7 (6.5: 0.035 / 0.051, 7.5:
+#: 0.035 / 0.056); clean outlines unchanged.
+MERGE_RMS_FACTOR = 7.0
+#: ... or at most this fraction of r_inscribed (a smooth rim departs from one circle over
+#: a whole side without being cut: skimage's coins, whose roughness is 0.001-0.003
+#: r_inscribed, leave up to 0.019 r_inscribed at 1x and 0.031 at 3x on merged arcs. 0.02
+#: keeps their mean R within 0.012 of what it is without the RMS test (0.891 / 0.857 at
+#: 1x / 3x, 0.903 / 0.867 without); 0.019 reads 0.882 / 0.857, 0.018 0.877 / 0.850; 0.021
+#: lets a textured grain of R 0.72 merge into one circle again (worst abs(R error) of
+#: textured grains 0.278 instead of 0.157, seed set 2). A narrow margin: the coins' smooth
+#: rims and rough grains' systematic departures overlap in RMS (0.015-0.031 r_inscribed).
+MERGE_RMS_FLOOR = 0.02
 #: A corner boxed in by two others and turning less than this (radians) is a sliver.
 MIN_FRAGMENT_TURN = 0.2
 #: An arc turning less than this (radians) that starts where a corner at least
@@ -171,6 +200,36 @@ def _max_residual(pts, w=1):
     cx, cy, r, worst = fit_circle_kernel(np.ascontiguousarray(pts[:, 0]),
                                          np.ascontiguousarray(pts[:, 1]), 4, w)
     return float(worst), Circle(float(cx), float(cy), float(r))
+
+
+def _fit_rms(pts, w=1):
+    """:func:`_max_residual` and the RMS distance of the points from the circle."""
+    cx, cy, r, worst, rms = fit_circle_rms_kernel(np.ascontiguousarray(pts[:, 0]),
+                                                  np.ascontiguousarray(pts[:, 1]), 4, w)
+    return float(worst), float(rms), Circle(float(cx), float(cy), float(r))
+
+
+def outline_roughness(xy: np.ndarray, ds: float, r_in: float,
+                      scale: float = DEPARTURE_SCALE) -> float:
+    """RMS roughness of the outline about circles over arcs of half-length ``scale r_in``:
+    the :data:`DEPARTURE_QUANTILE` quantile of the RMS distances of the windows' points from
+    their fitted circles (the windows of :func:`outline_departure`; pixels, 0 when a window
+    would be longer than the outline).
+
+    Examples
+    --------
+    >>> t = np.linspace(0, 2 * np.pi, 1000, endpoint=False)
+    >>> circle = np.column_stack([50 * np.cos(t), 50 * np.sin(t)])
+    >>> outline_roughness(circle, 2 * np.pi * 50 / 1000, 50.0) < 1e-9
+    True
+    """
+    n = len(xy)
+    half = max(int(round(scale * r_in / ds)), 2)
+    if 2 * half + 1 > n:
+        return 0.0
+    d = window_rms_kernel(np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1]),
+                          half, DEPARTURE_STRIDE)
+    return float(np.quantile(d, DEPARTURE_QUANTILE))
 
 
 def outline_departure(xy: np.ndarray, ds: float, r_in: float,
@@ -353,7 +412,7 @@ def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
         corners.append(Corner(circ.x, circ.y, min(circ.r, r_in), int(lo % n), int(hi % n),
                               excluded, circ.r, tol))
     corners.sort(key=lambda k: k.start)
-    corners = _merge_adjacent(xy, corners, w, r_in)
+    corners = _merge_adjacent(xy, corners, w, r_in, ds, floor)
     return _drop_fragments(corners, n, ds)
 
 
@@ -440,10 +499,13 @@ def _drop_fragments(corners, n, ds):
     return keep
 
 
-def _merge_adjacent(xy, corners, w, r_in):
-    """Join neighbouring corners that one circle fits (an arc split by noise), when that
-    circle is still a corner (at most :data:`CORNER_MAX_RADIUS` r_in, on the inner side)."""
+def _merge_adjacent(xy, corners, w, r_in, ds, floor):
+    """Join neighbouring corners that one circle fits (an arc split by noise: largest
+    distance within :data:`MERGE_TOLERANCE` tolerances, RMS distance within
+    :data:`MERGE_RMS_FACTOR` roughnesses or :data:`MERGE_RMS_FLOOR` r_in), when that circle
+    is still a corner (at most :data:`CORNER_MAX_RADIUS` r_in, on the inner side)."""
     n = len(xy)
+    rms_tol = None
     changed = True
     while changed and len(corners) > 1:
         changed = False
@@ -458,9 +520,14 @@ def _merge_adjacent(xy, corners, w, r_in):
             hi = a.start + ((b.stop - a.start) % n)
             if hi - lo + 1 >= n:
                 continue
-            res, c = _max_residual(_take(xy, lo, hi), w)
+            res, rms, c = _fit_rms(_take(xy, lo, hi), w)
             tol = max(a.tol, b.tol)
             if res > MERGE_TOLERANCE * tol:
+                continue
+            if rms_tol is None:
+                rms_tol = max(MERGE_RMS_FACTOR * outline_roughness(xy, ds, r_in),
+                              MERGE_RMS_FLOOR * r_in, floor)
+            if rms > rms_tol:
                 continue
             # the merged arc is a new corner: the same limits as a grown one
             if c.r > CORNER_MAX_RADIUS * r_in or not _inside(xy, (lo + hi) // 2, c):
