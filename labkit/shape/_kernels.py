@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["fit_circle_kernel", "mec_kernel", "window_departure_kernel"]
+__all__ = ["fit_circle_kernel", "fit_circle_rms_kernel", "mec_kernel", "window_fit_kernel"]
 
 
 @njit(cache=True)
@@ -108,41 +108,24 @@ def fit_circle_rms_kernel(x, y, iterations, window):
 
 
 @njit(cache=True)
-def window_rms_kernel(x, y, half, stride):
-    """RMS distance from its fitted circle of each window of ``2 half + 1`` consecutive
-    points of a closed curve, windows centred every ``stride`` points."""
+def window_fit_kernel(x, y, half, stride):
+    """Largest and RMS distance from its fitted circle of each window of ``2 half + 1``
+    consecutive points of a closed curve, windows centred every ``stride`` points: an
+    array (windows, 2)."""
     n = x.shape[0]
     m = 2 * half + 1
     tx = np.empty(m)
     ty = np.empty(m)
-    out = np.empty((n + stride - 1) // stride)
+    out = np.empty(((n + stride - 1) // stride, 2))
     k = 0
     for c in range(0, n, stride):
         for j in range(m):
             q = (c - half + j) % n
             tx[j] = x[q]
             ty[j] = y[q]
-        out[k] = fit_circle_rms_kernel(tx, ty, 3, 1)[4]
-        k += 1
-    return out
-
-
-@njit(cache=True)
-def window_departure_kernel(x, y, half, stride):
-    """Largest distance from its fitted circle of each window of ``2 half + 1``
-    consecutive points of a closed curve, windows centred every ``stride`` points."""
-    n = x.shape[0]
-    m = 2 * half + 1
-    tx = np.empty(m)
-    ty = np.empty(m)
-    out = np.empty((n + stride - 1) // stride)
-    k = 0
-    for c in range(0, n, stride):
-        for j in range(m):
-            q = (c - half + j) % n
-            tx[j] = x[q]
-            ty[j] = y[q]
-        out[k] = fit_circle_kernel(tx, ty, 3, 1)[3]
+        fit = fit_circle_rms_kernel(tx, ty, 3, 1)
+        out[k, 0] = fit[3]
+        out[k, 1] = fit[4]
         k += 1
     return out
 

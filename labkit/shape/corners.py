@@ -48,8 +48,7 @@ import numpy as np
 from labkit.shape._kernels import (
     fit_circle_kernel,
     fit_circle_rms_kernel,
-    window_departure_kernel,
-    window_rms_kernel,
+    window_fit_kernel,
 )
 from labkit.shape.contour import curvature_closed
 from labkit.shape.geometry import Circle
@@ -223,13 +222,20 @@ def outline_roughness(xy: np.ndarray, ds: float, r_in: float,
     >>> outline_roughness(circle, 2 * np.pi * 50 / 1000, 50.0) < 1e-9
     True
     """
+    return _window_quantile(xy, ds, r_in, scale, 1)
+
+
+def _window_quantile(xy, ds, r_in, scale, col):
+    """The :data:`DEPARTURE_QUANTILE` quantile over the outline's windows of half-length
+    ``scale r_in`` of their circle fits' largest (``col`` 0) or RMS (1) distance; 0 when a
+    window would be longer than the outline."""
     n = len(xy)
     half = max(int(round(scale * r_in / ds)), 2)
     if 2 * half + 1 > n:
         return 0.0
-    d = window_rms_kernel(np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1]),
+    d = window_fit_kernel(np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1]),
                           half, DEPARTURE_STRIDE)
-    return float(np.quantile(d, DEPARTURE_QUANTILE))
+    return float(np.quantile(d[:, col], DEPARTURE_QUANTILE))
 
 
 def outline_departure(xy: np.ndarray, ds: float, r_in: float,
@@ -272,13 +278,7 @@ def outline_departure(xy: np.ndarray, ds: float, r_in: float,
     >>> outline_departure(circle, 2 * np.pi * 50 / 1000, 50.0) < 1e-9
     True
     """
-    n = len(xy)
-    half = max(int(round(scale * r_in / ds)), 2)
-    if 2 * half + 1 > n:
-        return 0.0
-    d = window_departure_kernel(np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1]),
-                                half, DEPARTURE_STRIDE)
-    return float(np.quantile(d, DEPARTURE_QUANTILE))
+    return _window_quantile(xy, ds, r_in, scale, 0)
 
 
 def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
