@@ -489,7 +489,7 @@ def segment_pile_intensity(rgb, base: Baseline, *, source: str = "image") -> Sil
     # mask's blurred rim) is thinner than the clean-up's windows resolve; down each
     # column the speckle says where the sand begins
     inner, _, ring = _rings(mask, above)
-    strip = cut_smooth_strips(mask, resid, _specks(raw, above, ring), above, inner, ring)
+    strip = cut_smooth_strips(mask, resid, _specks(resid, above, ring), above, inner, ring)
     if strip is not None:
         strip = _largest_on(strip, inner)
     if strip is not None and _shape_score(strip, base)[0]:
@@ -600,17 +600,15 @@ def _speck_density(raw, above, ring):
     import cv2
 
     w = above.astype(np.float32)
-    sp = _specks(raw, above, ring).astype(np.float32)
+    sp = _specks(np.abs(raw - cv2.medianBlur(raw, 3)), above, ring).astype(np.float32)
     return cv2.GaussianBlur(sp, (0, 0), UNLIKE_SIGMA_PX) / np.maximum(
         cv2.GaussianBlur(w, (0, 0), UNLIKE_SIGMA_PX), 1e-3)
 
 
-def _specks(raw, above, ring):
-    """Grain specks above the plate: pixels whose residual from a 3 x 3 median exceeds
-    :data:`UNLIKE_SPECK_K` times the background ring's noise."""
-    import cv2
-
-    d = np.abs(raw - cv2.medianBlur(raw, 3))
+def _specks(d, above, ring):
+    """Grain specks above the plate: pixels whose residual ``d`` from a 3 x 3 median
+    (grey levels; its values off the plate are not read) exceeds :data:`UNLIKE_SPECK_K`
+    times the background ring's noise."""
     dr = d[ring]
     t = UNLIKE_SPECK_K * float(dr[dr <= np.percentile(dr, 75)].mean())
     return (d > t) & above

@@ -46,7 +46,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from labkit.shape._kernels import (
-    fit_circle_kernel,
     fit_circle_rms_kernel,
     window_fit_kernel,
 )
@@ -196,9 +195,8 @@ def _take(xy, lo, hi):
 def _max_residual(pts, w=1):
     """Largest local-mean distance of the points from their fitted circle (a running mean
     over ``w`` points, so that one noisy point need not end a corner)."""
-    cx, cy, r, worst = fit_circle_kernel(np.ascontiguousarray(pts[:, 0]),
-                                         np.ascontiguousarray(pts[:, 1]), 4, w)
-    return float(worst), Circle(float(cx), float(cy), float(r))
+    worst, _, circ = _fit_rms(pts, w)
+    return worst, circ
 
 
 def _fit_rms(pts, w=1):
