@@ -881,7 +881,7 @@ class Simulation:
             if not self._materials or self.n_balls == 0:
                 return 0.0
             self._P = self._pair_table()
-        geo = self._contact_geometry()
+        geo = self._contact_geometry(full=False)
         if geo is None:
             return 0.0
         ov, reff, ma, mb, fs = geo["ov"], geo["reff"], geo["ma"], geo["mb"], geo["fs"]
@@ -897,32 +897,42 @@ class Simulation:
         es = np.where(ks > 0, 0.5 * fs * fs / np.where(ks > 0, ks, 1.0), 0.0)
         return float(np.sum(en + es))
 
-    def _contact_geometry(self):
-        """Current touching contacts (vectorised numpy, for output only)."""
+    def _contact_geometry(self, full=True):
+        """Current touching contacts (vectorised numpy, for output only).
+
+        ``full=False`` gives what the strain energy needs (``ov, reff, ma, mb, fs``): the
+        energy check runs it at every ``run`` call, and a drum measurement calls ``run``
+        for each of its 100-step samples.
+        """
         b, w = self._b, self._w
         L = self._lists
         pi, pj, ph, qi, qw, qh = L
         x, y, r = b["x"], b["y"], b["r"]
-        out = {k: [] for k in ("i", "j", "ov", "reff", "ma", "mb", "fs", "fn", "cx", "cy")}
+        keys = ("i", "j", "ov", "reff", "ma", "mb", "fs", "fn", "cx", "cy") if full \
+            else ("ov", "reff", "ma", "mb", "fs")
+        out = {k: [] for k in keys}
         if pi.shape[0]:
             dx = x[pj] - x[pi]
             dy = y[pj] - y[pi]
             d = np.hypot(dx, dy)
-            ov = r[pi] + r[pj] - d
+            ri, rj = r[pi], r[pj]
+            ov = ri + rj - d
             s = ov > 0
-            dd = d[s]
-            nx, ny = dx[s] / dd, dy[s] / dd
-            li = r[pi][s] - 0.5 * ov[s]
-            out["i"].append(pi[s])
-            out["j"].append(pj[s])
-            out["ov"].append(ov[s])
-            out["reff"].append(r[pi][s] * r[pj][s] / (r[pi][s] + r[pj][s]))
-            out["ma"].append(b["mat"][pi][s])
-            out["mb"].append(b["mat"][pj][s])
+            ri, rj, ovs = ri[s], rj[s], ov[s]
+            out["ov"].append(ovs)
+            out["reff"].append(ri * rj / (ri + rj))
+            out["ma"].append(b["mat"][pi[s]])
+            out["mb"].append(b["mat"][pj[s]])
             out["fs"].append(ph[s, 0])
-            out["fn"].append(ph[s, 1])
-            out["cx"].append(x[pi][s] + li * nx)
-            out["cy"].append(y[pi][s] + li * ny)
+            if full:
+                dd = d[s]
+                nx, ny = dx[s] / dd, dy[s] / dd
+                li = ri - 0.5 * ovs
+                out["i"].append(pi[s])
+                out["j"].append(pj[s])
+                out["fn"].append(ph[s, 1])
+                out["cx"].append(x[pi[s]] + li * nx)
+                out["cy"].append(y[pi[s]] + li * ny)
         if qi.shape[0]:
             px, py = x[qi], y[qi]
             ax, ay, bx, by = w["wax"][qw], w["way"][qw], w["wbx"][qw], w["wby"][qw]
@@ -933,17 +943,18 @@ class Simulation:
             ov = r[qi] - d
             # the kernel zeroes the history of pairs it does not count (region logic)
             s = (ov > 0) & (w["wact"][qw] != 0) & ((qh[:, 1] != 0) | (qh[:, 0] != 0))
-            out["i"].append(qi[s])
-            out["j"].append(-1 - qw[s])
             out["ov"].append(ov[s])
-            out["reff"].append(r[qi][s])
-            out["ma"].append(b["mat"][qi][s])
-            out["mb"].append(w["wmat"][qw][s])
+            out["reff"].append(r[qi[s]])
+            out["ma"].append(b["mat"][qi[s]])
+            out["mb"].append(w["wmat"][qw[s]])
             out["fs"].append(qh[s, 0])
-            out["fn"].append(qh[s, 1])
-            out["cx"].append(qx[s])
-            out["cy"].append(qy[s])
-        if not out["i"]:
+            if full:
+                out["i"].append(qi[s])
+                out["j"].append(-1 - qw[s])
+                out["fn"].append(qh[s, 1])
+                out["cx"].append(qx[s])
+                out["cy"].append(qy[s])
+        if not out["ov"]:
             return None
         return {k: np.concatenate(v) for k, v in out.items()}
 
@@ -974,10 +985,18 @@ class Simulation:
         return peak
 
     # ------------------------------------------------------------- snapshots
-    def snapshot(self):
-        """The current state as a :class:`dem.Snapshot` (copies)."""
+    def snapshot(self, contacts=True):
+        """The current state as a :class:`dem.Snapshot` (copies).
+
+        Parameters
+        ----------
+        contacts : bool
+            Also list the touching contacts (the ``contact_*`` fields; empty without them).
+            A loop that reads positions only (a drum's surface samples, a funnel's fill
+            checks) skips their vectorised geometry, most of a snapshot's cost.
+        """
         b, c, w = self._b, self._c, self._w
-        if not self._materials or self.n_balls == 0:
+        if not contacts or not self._materials or self.n_balls == 0:
             geo = None
         else:
             if self._dirty or self._kernel is None:

@@ -118,12 +118,14 @@ def drum_radius(area: float, fill_fraction: float, solid_fraction: float = 0.8) 
     return math.sqrt(area / (solid_fraction * fill_fraction * math.pi))
 
 
-def drum_surface_angle(x, y, r, radius: float, band: float = 0.6) -> float:
+def drum_surface_angle(x, y, r, radius: float, band: float = 0.6,
+                       bin_width: float | None = None) -> float:
     """Slope angle (deg, >= 0) of the upper envelope of disks ``x, y, r`` (m, gravity along
     -y, drum centre at the origin), fitted over ``|x| < band * radius``.
 
-    The envelope is the highest disk top in each bin one median diameter wide, at that
-    disk's x; bins without a disk are skipped.
+    The envelope is the highest disk top in each bin ``bin_width`` wide (default one median
+    diameter), at that disk's x; bins without a disk are skipped. The slope is the
+    least-squares line's.
 
     >>> import numpy as np
     >>> x = np.linspace(-5, 5, 41); y = 0.5 * x           # a 26.57 deg surface of unit disks
@@ -132,7 +134,7 @@ def drum_surface_angle(x, y, r, radius: float, band: float = 0.6) -> float:
     """
     x, y, r = (np.asarray(v, dtype=float) for v in (x, y, r))
     half = band * radius
-    dx = 2.0 * float(np.median(r))
+    dx = 2.0 * float(np.median(r)) if bin_width is None else float(bin_width)
     m = np.abs(x) < half
     xs, top = x[m], y[m] + r[m]
     b = np.floor((xs + half) / dx).astype(np.int64)
@@ -142,7 +144,10 @@ def drum_surface_angle(x, y, r, radius: float, band: float = 0.6) -> float:
     pick = order[last]
     if pick.size < 3:
         return math.nan
-    slope = np.polyfit(xs[pick], top[pick], 1)[0]
+    # the least-squares slope in closed form (np.polyfit's lstsq was a sixth of a drum
+    # run's time outside the kernel, called for each of its 125 samples)
+    u = xs[pick] - xs[pick].mean()
+    slope = float(np.dot(u, top[pick])) / float(np.dot(u, u))
     return abs(math.degrees(math.atan(slope)))
 
 
@@ -248,7 +253,7 @@ def rotating_drum(grains: GrainSet, *, friction: float, wall_friction: float,
             break
         if sim.time > 20 * fill_time:
             break
-    snap = sim.snapshot()
+    snap = sim.snapshot(contacts=False)
     # settled contacts overlap the wall by a little: a quarter of the smallest radius
     tol = 0.25 * float(radius.min())
     if np.any(np.hypot(snap.x, snap.y) + snap.r > R + tol) or np.any(snap.y + snap.r > tol):
@@ -270,6 +275,7 @@ def rotating_drum(grains: GrainSet, *, friction: float, wall_friction: float,
                f"{n_spin} + {n_meas} samples of {steps_per} steps")
     phi = 0.0
     angles, times, surface = [], [], []
+    bin_width = 2.0 * float(np.median(snap.r))   # the disks' sizes do not change
     for k in range(n_spin + n_meas):
         # gravity turns with the drum's angle at the middle of the interval
         mid = phi + 0.5 * omega * steps_per * sim.dt
@@ -277,11 +283,11 @@ def rotating_drum(grains: GrainSet, *, friction: float, wall_friction: float,
         sim.run(steps=steps_per)
         phi += omega * steps_per * sim.dt
         if k >= n_spin:
-            s = sim.snapshot()
+            s = sim.snapshot(contacts=False)
             c, sn = math.cos(phi), math.sin(phi)
             xg = s.x * c + s.y * sn
             yg = -s.x * sn + s.y * c
-            surface.append(drum_surface_angle(xg, yg, s.r, R, geometry.band))
+            surface.append(drum_surface_angle(xg, yg, s.r, R, geometry.band, bin_width))
             angles.append(bed_tilt(xg, yg, s.r))
             times.append(sim.time)
     a = np.array(angles)

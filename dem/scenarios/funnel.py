@@ -424,7 +424,7 @@ def funnel_pour(grains: GrainSet, *, friction: float, base_friction: float,
         if renumber:
             sim.renumber()
         t_b = time.perf_counter()
-        snap = sim.snapshot()
+        snap = sim.snapshot(contacts=False)
         mask_in = (snap.y > y_gate - 0.5 * spacing) & (np.abs(snap.x) < 0.5 * g.top_diameter
                                                       + spacing)
         grains_in = _count_grains(snap, mask_in)

@@ -95,7 +95,7 @@ def peers_pour(radius, *, density: float = 2650.0, friction: float = 0.6,
     while True:
         if placed < n and sim.time >= next_insert - 1e-12:
             if sim.n_balls:
-                snap = sim.snapshot()
+                snap = sim.snapshot(contacts=False)
                 busy = bool(np.any(snap.y + snap.r > g.region_bottom - cell))
             else:
                 busy = False

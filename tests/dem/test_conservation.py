@@ -1,6 +1,7 @@
 """Energy and momentum: conservation laws the integrator must respect."""
 
 import numpy as np
+import pytest
 
 import dem
 
@@ -56,3 +57,33 @@ def test_momentum_conserved_in_collisions():
     # angular momentum: leapfrog positions and velocities are half a step apart, so L is
     # conserved to O(dt) per contact event; require 1e-6 of the scale |r| m |v|
     assert abs(l1 - l0) < 1e-6 * scale * 0.02
+
+
+def test_strain_energy_is_the_hertz_integral_over_the_snapshot_contacts():
+    # a settled, frictional column against walls: the lean geometry the energy check uses
+    # must give what the full contact list gives, 2/5 Fn_el ov + Fs^2 / (2 ks) per contact
+    sim, m = _box(friction=0.5, restitution=0.3, n=5)
+    L = 5 * 3e-3
+    sim.add_polyline([(0, 2 * L), (0, 0), (L, 0), (L, 2 * L)], material=m)
+    sim.run(steps=6_000)
+    geo = sim._contact_geometry()
+    assert geo["ov"].size > 10 and np.any(geo["j"] < 0)       # ball-ball and ball-wall
+    kc, sc = sim._P[geo["ma"], geo["mb"], 0], sim._P[geo["ma"], geo["mb"], 1]
+    a = np.sqrt(geo["reff"] * geo["ov"])
+    by_hand = np.sum(0.4 * (4.0 / 3.0) * kc * a * geo["ov"] ** 2
+                     + 0.5 * geo["fs"] ** 2 / (8.0 * sc * a))
+    assert sim.strain_energy() == pytest.approx(by_hand, rel=1e-12)
+    lean = sim._contact_geometry(full=False)
+    assert sorted(lean) == ["fs", "ma", "mb", "ov", "reff"]
+    for k in lean:
+        assert np.array_equal(lean[k], geo[k])
+
+
+def test_snapshot_without_contacts_has_the_same_state():
+    sim, m = _box(friction=0.5, restitution=0.3, n=4)
+    sim.add_polyline([(0, 0.03), (0, 0), (0.012, 0), (0.012, 0.03)], material=m)
+    sim.run(steps=3_000)
+    full, bare = sim.snapshot(), sim.snapshot(contacts=False)
+    assert full.contact_i.size > 0 and bare.contact_i.size == 0 and bare.contact_fn.size == 0
+    for f in ("x", "y", "r", "vx", "vy", "omega", "clump", "wall_p0"):
+        assert np.array_equal(getattr(full, f), getattr(bare, f))
