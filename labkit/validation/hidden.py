@@ -28,7 +28,7 @@ from labkit.validation.workflow import add_effects, validate
 __all__ = ["HiddenCase", "HiddenResult", "run_hidden", "STRENGTH_TOLERANCE",
            "RMSE_FACTOR", "standard_design", "standard_model", "standard_truth",
            "standard_cases", "disk_rows", "CASE_SEEDS", "DRUM_SETUP", "FUNNEL_SETUP",
-           "FUNNEL_SEEDS", "STANDARD_TRUTH", "STANDARD_MODEL"]
+           "FUNNEL_SEEDS", "FUNNEL_PROBES_2SEEDS", "STANDARD_TRUTH", "STANDARD_MODEL"]
 
 #: Fitted strength must be within this fraction of the truth (issue 8).
 STRENGTH_TOLERANCE = 0.30
@@ -250,6 +250,14 @@ FUNNEL_SETUP = {"preset": "standard"}
 #: 8 seeds (``--seeds``); what it showed and what the rest would cost is in
 #: benchmarks/README.md.
 FUNNEL_SEEDS = tuple(range(1, 28))
+#: The candidates' probes for the funnel check at two seeds a row: where the noise rule
+#: (:func:`labkit.validation.diagnose.measure_signatures`, a probe moved twice as far from
+#: "off" while its shift is lost in the seed scatter) takes ``STANDARD_MODEL``'s probes on
+#: the funnel's 1.4 deg scatter (rolling resistance 0.1 -> 0.2, base friction 0.25 -> 0.1 from
+#: the start friction 0.4, cohesion 3e-3 -> 6e-3). Starting there runs the same
+#: signatures without the probes that are lost in the scatter: the CI case gives the same
+#: verdict, ranking and figures in 195 instead of 226 s (2026-12-24, benchmarks/README.md).
+FUNNEL_PROBES_2SEEDS = {"rolling_resistance": 0.2, "base_friction": 0.1, "cohesion": 6e-3}
 
 #: The truths of the standard check (``standard_cases`` keywords): grain friction 0.5,
 #: where the drum's angle still follows it (measured: 41.9, 43.0, 44.0 deg at 0.4, 0.5,

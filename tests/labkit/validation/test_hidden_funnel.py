@@ -25,7 +25,9 @@ is not there, or when a funnel run gives no angle.
 Cost: 44 funnel runs of disks with one base step (the slowest at the low base friction of
 the base_friction probe, where the pile spreads), 412 s on one core with the two workers
 sharing it (2026-12-17, ``benchmarks/README.md``); with up to six steps, this file's two
-tests 218 s with two workers on two idle cores (2026-12-18).
+tests 218 s with two workers on two idle cores (2026-12-18). The candidates start at the
+probes the noise rule widens the drum's to at two seeds (``hidden.FUNNEL_PROBES_2SEEDS``):
+the same verdict and figures, 52 new runs and 195 s against 226 s (2026-12-24, idle).
 """
 
 import math
@@ -34,6 +36,7 @@ import pytest
 
 from labkit.validation.engine import DemPredictor
 from labkit.validation.hidden import (
+    FUNNEL_PROBES_2SEEDS,
     FUNNEL_SETUP,
     STANDARD_MODEL,
     STANDARD_TRUTH,
@@ -56,7 +59,9 @@ def dem_predict(tmp_path_factory):
 
 def test_funnel_no_hidden_effect_needs_none(dem_predict):
     cases = {c.name: c for c in standard_cases(FUNNEL_SETUP, seeds=SEEDS, **STANDARD_TRUTH)}
-    model = standard_model(FUNNEL_SETUP, seeds=SEEDS, **STANDARD_MODEL)
+    model = standard_model(FUNNEL_SETUP, seeds=SEEDS,
+                           friction_start=STANDARD_MODEL["friction_start"],
+                           probes=FUNNEL_PROBES_2SEEDS)
     res = run_hidden(dem_predict, model, disk_rows(), cases["no hidden effect"],
                      noise_deg=NOISE, noise_seed=11, base_iter=MAX_ITER)
     print(res.line())
