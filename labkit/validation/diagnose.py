@@ -90,6 +90,8 @@ DELTA_BIC_STRONG = -6.0
 CONFUSABLE_COS = 0.9
 #: Chi-square p-value at or above which residuals are consistent with the noise.
 P_CONSISTENT = 0.01
+#: Below this p-value (and above P_CONSISTENT) "no effect needed" says the fit is narrow.
+P_MARGINAL = 0.05
 #: Fraction of the remaining residual a candidate must explain to be named when the
 #: residual left after it is still above the noise.
 EXPLAINED_ENOUGH = 0.75
@@ -564,6 +566,11 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
         verdict, name = "no effect needed", None
         msg = (f"no effect needed: the calibrated model fits within the noise "
                f"(chi2 {chi2_0:.1f} on {dof0} dof, p = {p0:.2f})"
+               # between the 1 % the verdict uses and the usual 5 % a reader expects, the
+               # fit is within the noise only narrowly (a 12-row drum case with cohesion
+               # hidden, absorbed by friction, read p = 0.04: benchmarks/README.md)
+               + (f"; narrowly (p < {P_MARGINAL:g}): more rows or seeds would tell"
+                  if p0 < P_MARGINAL else "")
                + (f"; best candidate {best.name} delta-BIC {best.delta_bic:+.1f}" if best else ""))
     elif strong and (best.p_after >= P_CONSISTENT or best.explained >= EXPLAINED_PART):
         lv = _strength_text(best)

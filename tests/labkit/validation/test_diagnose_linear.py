@@ -87,6 +87,20 @@ def test_noise_only_residual_needs_no_effect():
     assert d.verdict == "no effect needed" and d.best is None
 
 
+def test_no_effect_needed_says_when_the_fit_is_only_narrowly_within_the_noise():
+    # residuals of +-s on 8 rows, sigma 0.5, one calibrated offset (7 dof): chi2 = 8 s^2 /
+    # 0.25. s = 0.53 gives chi2 8.99 (p = 0.25); s = 0.77 gives chi2 18.97, p = 0.0083 is
+    # below the verdict's 1 %, so s = 0.72: chi2 16.59, p = 0.020 (scipy), between 1 and 5 %
+    alt = np.array([1, -1] * (N // 2), float)
+    for s, narrow in ((0.53, False), (0.72, True)):
+        r = s * alt
+        d = diagnose(r, np.full(N, 0.5), ONE[:, None], [sig("tilt", X)])
+        chi2 = float(np.sum((r / 0.5) ** 2))
+        assert d.p_value == pytest.approx(stats.chi2.sf(chi2, N - 1))
+        assert d.verdict == "no effect needed"
+        assert ("narrowly (p < 0.05)" in d.message) == narrow, d.message
+
+
 def test_residual_no_candidate_explains_is_unexplained_and_names_the_condition():
     h = np.array([100, 100, 200, 200, 300, 300, 200, 200], float)
     r = 0.02 * (h - h.mean())                    # follows h, +-2 deg
