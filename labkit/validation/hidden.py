@@ -252,9 +252,10 @@ FUNNEL_SETUP = {"preset": "standard"}
 FUNNEL_SEEDS = tuple(range(1, 28))
 #: The candidates' probes for the funnel check at two seeds a row: where the noise rule
 #: (:func:`labkit.validation.diagnose.measure_signatures`, a probe moved twice as far from
-#: "off" while its shift is lost in the seed scatter) takes ``STANDARD_MODEL``'s probes on
-#: the funnel's 1.4 deg scatter (rolling resistance 0.1 -> 0.2, base friction 0.25 -> 0.1 from
-#: the start friction 0.4, cohesion 3e-3 -> 6e-3). Starting there runs the same
+#: "off" while its shift is lost in the seed scatter) takes the standard model's probes
+#: (:func:`standard_model`'s defaults, cohesion from ``STANDARD_MODEL``) on the funnel's
+#: 1.4 deg scatter (rolling resistance 0.1 -> 0.2, base friction 0.25 -> 0.1 from the start
+#: friction 0.4, cohesion 3e-3 -> 6e-3). Starting there runs the same
 #: signatures without the probes that are lost in the scatter: the CI case gives the same
 #: verdict, ranking and figures in 195 instead of 226 s (2026-12-24, benchmarks/README.md).
 FUNNEL_PROBES_2SEEDS = {"rolling_resistance": 0.2, "base_friction": 0.1, "cohesion": 6e-3}

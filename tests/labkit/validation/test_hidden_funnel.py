@@ -26,7 +26,8 @@ Cost: 44 funnel runs of disks with one base step (the slowest at the low base fr
 the base_friction probe, where the pile spreads), 412 s on one core with the two workers
 sharing it (2026-12-17, ``benchmarks/README.md``); with up to six steps, this file's two
 tests 218 s with two workers on two idle cores (2026-12-18). The candidates start at the
-probes the noise rule widens the drum's to at two seeds (``hidden.FUNNEL_PROBES_2SEEDS``):
+probes the noise rule widens the standard model's to at two seeds
+(``hidden.FUNNEL_PROBES_2SEEDS``):
 the same verdict and figures, 52 new runs and 195 s against 226 s (2026-12-24, idle).
 """
 
