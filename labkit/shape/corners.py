@@ -21,6 +21,8 @@ inscribed radius. It differs where that method is known to be weak:
   tolerance, are trimmed before the final fit, which removes the radius bias of a
   tolerance-based fit; arcs split by one noisy point are merged (while one circle fits
   them in its largest and in its RMS distance: :data:`MERGE_RMS_FACTOR`), slivers dropped;
+* an outline that one circle fits within those merge limits (RMS within the roughness's
+  bound, without the merge's floor) is a rough disc, whatever corners its bumps made;
 * a bump (the outline turns over an arc and back on its flanks) is not a corner, nor an
   arc whose trimmed remainder is a wiggle far sharper than the arc grown round it
   (:data:`NET_TURN`, :data:`TRIM_GUARD`);
@@ -105,6 +107,16 @@ MERGE_RMS_FACTOR = 7.0
 #: textured grains 0.278 instead of 0.157, seed set 2). A narrow margin: the coins' smooth
 #: rims and rough grains' systematic departures overlap in RMS (0.015-0.031 r_inscribed).
 MERGE_RMS_FLOOR = 0.02
+#: Orders 2 to this of the outline's distance from one circle are tested before the whole
+#: outline is taken as that circle (:func:`_one_circle`) ...
+POLYGON_ORDERS = 10
+#: ... and one of them whose power exceeds this many times the median power of the nine
+#: is a shape (a rounded polygon, an ellipse), not roughness. Roughness's power in one
+#: order is about exponentially distributed, its median ln 2 of its mean, so 10 medians
+#: is about a 1 % false alarm over nine orders. Measured (1 px RMS roughness at 70 px,
+#: 21-30 grains a shape): discs 2-8 medians, rounded hexagons of R 0.65 29-75, R 0.8
+#: 5-59 (16 of 24 above 10), R 0.9 2-18, rounded octagons of R 0.7 4-44.
+POLYGON_POWER = 10.0
 #: A corner boxed in by two others and turning less than this (radians) is a sliver.
 MIN_FRAGMENT_TURN = 0.2
 #: An arc turning less than this (radians) that starts where a corner at least
@@ -411,7 +423,53 @@ def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
                               excluded, circ.r, tol))
     corners.sort(key=lambda k: k.start)
     corners = _merge_adjacent(xy, corners, w, r_in, ds, floor)
-    return _drop_fragments(corners, n, ds)
+    corners = _drop_fragments(corners, n, ds)
+    return _one_circle(xy, corners, w, r_in, ds, floor)
+
+
+def _one_circle(xy, corners, w, r_in, ds, floor):
+    """The corners, or one circle for the whole outline where it is a rough disc.
+
+    Corners grown on a rough disc can stop at the roughness's larger bumps and leave small
+    "corners" between them (1 px RMS roughness at 70 px: single discs read R 0.63-0.79 on
+    5 of 20 seeds, benchmark discs 0.63-0.98). Where one circle fits the whole outline
+    within the limits of a merge (largest distance within :data:`MERGE_TOLERANCE` of the
+    corners' largest tolerance, radius at most :data:`CORNER_MAX_RADIUS` r_in, RMS distance
+    within :data:`MERGE_RMS_FACTOR` roughnesses) and no low harmonic of its departure stands
+    above the roughness (:func:`_polygonal`), the outline is that circle.
+
+    The merge's floor of :data:`MERGE_RMS_FLOOR` r_in is not applied: it is there for a
+    smooth rim's departure over a side, and over a whole outline it passed smooth rounded
+    polygons (textured grains of R 0.71-0.85 read 1). The harmonic test is there because
+    the RMS alone passed rough rounded hexagons of R 0.65 as discs (2 of 12 seeds; their
+    whole outline leaves 5.9-11.2 roughnesses, discs 3.2-6.1). Not for a grain with a
+    corner on an artificial cut, which is not a whole outline.
+    """
+    n = len(xy)
+    if not corners or any(k.excluded for k in corners) or (
+            len(corners) == 1 and (corners[0].stop - corners[0].start + 1) % n == 0):
+        return corners
+    res, rms, c = _fit_rms(xy, w)
+    tol = max(k.tol for k in corners)
+    if (res <= MERGE_TOLERANCE * tol and c.r <= CORNER_MAX_RADIUS * r_in
+            and rms <= max(MERGE_RMS_FACTOR * outline_roughness(xy, ds, r_in), floor)
+            and not _polygonal(xy, c)):
+        return [Corner(c.x, c.y, min(c.r, r_in), 0, n - 1, False, c.r, tol)]
+    return corners
+
+
+def _polygonal(xy, c):
+    """Whether the outline's distance from the circle ``c`` has a low harmonic (orders 2 to
+    :data:`POLYGON_ORDERS` along the equally spaced points) more than :data:`POLYGON_POWER`
+    times the median power of those orders: the signature of a rounded polygon or an
+    ellipse, which roughness spreads over every order."""
+    d = np.hypot(xy[:, 0] - c.x, xy[:, 1] - c.y) - c.r
+    p = np.abs(np.fft.rfft(d - d.mean())) ** 2
+    hi = min(POLYGON_ORDERS, len(p) - 1)
+    if hi < POLYGON_ORDERS:
+        return False
+    band = p[2:hi + 1]
+    return bool(band.max() > POLYGON_POWER * float(np.median(band)))
 
 
 def _turn(xy, lo, hi, a0, a1, b0, b1):

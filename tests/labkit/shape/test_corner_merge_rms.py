@@ -2,12 +2,15 @@
 RMS distance from it stays at the outline's roughness (``corners.MERGE_RMS_FACTOR``,
 ``corners.MERGE_RMS_FLOOR``), not only while the largest distance is within the
 tolerance: a rough rounded hexagon's systematic departure from one circle is smaller than
-its roughness's largest deviation, but raises the RMS."""
+its roughness's largest deviation, but raises the RMS. And the whole outline is one circle
+where a circle fits it as a merge must and no low harmonic stands above the roughness
+(``corners._one_circle``, ``corners._polygonal``)."""
 
 import numpy as np
 import pytest
 
-from labkit.shape.corners import outline_roughness
+from labkit.shape.corners import _polygonal, outline_roughness
+from labkit.shape.geometry import Circle
 from labkit.shape.measure import measure_image
 from labkit.shape.synth import disc, render_photo, rounded_ngon
 
@@ -29,8 +32,29 @@ def test_a_rough_rounded_hexagon_is_not_one_circle():
 
 def test_a_rough_disc_is_still_one_circle():
     R = [measure_image(_rough(disc(70.0), seed).image, 10.0).grains[0].roundness
-         for seed in range(6)]
-    assert np.mean(R) >= 0.93
+         for seed in range(20)]
+    # corners stopped at the roughness's bumps left small "corners" between them: seeds
+    # 1, 9, 13, 15, 17 read 0.77 0.75 0.63 0.79 0.74 and 12, 18, 19 0.93-0.94 (mean 0.924)
+    # before the whole outline was tested as one circle (corners._one_circle); now 1.00
+    assert min(R) >= 0.99
+
+
+def test_a_rounded_polygon_is_told_from_roughness_by_its_harmonic():
+    t = np.linspace(0, 2 * np.pi, 1400, endpoint=False)
+    rng = np.random.default_rng(3)
+    # roughness: white noise smoothed over 9 points, 0.49 px RMS at 70 px; its power is
+    # spread over every order (orders 2-10: median 1.4e3, the largest 3.0 medians)
+    w = np.convolve(np.tile(rng.standard_normal(t.size), 3), np.ones(9) / 9, "same")
+    w = w[t.size:2 * t.size] * 1.5
+    circle = Circle(0.0, 0.0, 70.0)
+
+    def outline(r):
+        return np.column_stack([r * np.cos(t), r * np.sin(t)])
+
+    assert not _polygonal(outline(70.0 + w), circle)
+    # a rounded hexagon of R 0.8 departs from its circle by about +-0.015 r_in in order 6:
+    # +-1 px at 70 px, a power (1400 * 1.0 / 2)^2 = 4.9e5, 360 medians
+    assert _polygonal(outline(70.0 + w + 1.0 * np.cos(6 * t)), circle)
 
 
 def test_outline_roughness_is_the_rms_about_short_circles():
