@@ -22,7 +22,10 @@ inscribed radius. It differs where that method is known to be weak:
   tolerance-based fit; arcs split by one noisy point are merged (while one circle fits
   them in its largest and in its RMS distance: :data:`MERGE_RMS_FACTOR`), slivers dropped;
 * an outline that one circle fits within those merge limits (RMS within the roughness's
-  bound, without the merge's floor) is a rough disc, whatever corners its bumps made;
+  bound, without the merge's floor) and that has no low harmonic above the roughness is a
+  rough disc, whatever corners its bumps made; one with such a harmonic at order k >= 3
+  (a rounded polygon) and a rim smooth against it, but fewer than k corners, is searched
+  again with the departure halved (:data:`POLYGON_REFITS`);
 * a bump (the outline turns over an arc and back on its flanks) is not a corner, nor an
   arc whose trimmed remainder is a wiggle far sharper than the arc grown round it
   (:data:`NET_TURN`, :data:`TRIM_GUARD`);
@@ -117,6 +120,23 @@ POLYGON_ORDERS = 10
 #: 21-30 grains a shape): discs 2-8 medians, rounded hexagons of R 0.65 29-75, R 0.8
 #: 5-59 (16 of 24 above 10), R 0.9 2-18, rounded octagons of R 0.7 4-44.
 POLYGON_POWER = 10.0
+#: Times the departure is halved and the corners sought again where the outline is a
+#: shape at order k >= 3 (:func:`_polygon_order`) but fewer than k corners were found: a
+#: rim made wavy by texture, or a small grain's pixel noise, widens the tolerance until an
+#: arc grows round a smooth rounded polygon's corners (a textured hexagon of R 0.66 read
+#: 1.00 as two arcs of 1.02 r_in) ...
+POLYGON_REFITS = 3
+#: ... where that order's amplitude is at least this many times the outline's roughness
+#: (:func:`outline_roughness`). Chosen on every grain the refit changed without this
+#: limit (benchmarks/shape_real_photos.py seed sets 1700, 2900, 6100, 7300, 8300, 9500,
+#: 10300 and skimage's coins): at 15 and above, 11 textured grains read better and 1 worse
+#: (by 0.012), 1 rough grain better, and two coins lower (0.95 -> 0.83, 1.00 -> 0.87:
+#: smooth rims with a 1 % wave of order 3 or 4, corners in Wadell's sense); below 15 (ratios
+#: 2.5-14.7), rough grains 12 worse and 6 better (a rough rim's own bumps become corners
+#: once the tolerance is halved), textured ones 7 better and 2 worse. Order 2 is left out:
+#: a grain read as one circle with a strong order 2 is a slight ellipse, whose R (b / a) is
+#: near 1 (a coin at 3x read 1.00 -> 0.70 with it).
+POLYGON_CONTRAST = 15.0
 #: A corner boxed in by two others and turning less than this (radians) is a sliver.
 MIN_FRAGMENT_TURN = 0.2
 #: An arc turning less than this (radians) that starts where a corner at least
@@ -292,7 +312,8 @@ def outline_departure(xy: np.ndarray, ds: float, r_in: float,
 
 
 def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
-                   noise: float | None = None, departure: float | None = None) -> list[Corner]:
+                   noise: float | None = None, departure: float | None = None,
+                   _refits: int = 0) -> list[Corner]:
     """Corner circles of an equally spaced, lightly smoothed closed outline.
 
     Parameters
@@ -424,7 +445,14 @@ def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
     corners.sort(key=lambda k: k.start)
     corners = _merge_adjacent(xy, corners, w, r_in, ds, floor)
     corners = _drop_fragments(corners, n, ds)
-    return _one_circle(xy, corners, w, r_in, ds, floor)
+    one = _one_circle(xy, corners, w, r_in, ds, floor)
+    if one is not corners or _refits >= POLYGON_REFITS or (cut is not None and cut.any()):
+        return one
+    k, amp = _polygon_order(xy, _fit_rms(xy, w)[2], amplitude=True)
+    if (k >= 3 and sum(not c.excluded for c in corners) < k and dep > 0
+            and amp >= POLYGON_CONTRAST * outline_roughness(xy, ds, r_in)):
+        return corner_circles(xy, ds, r_in, cut, noise, departure / 2, _refits + 1)
+    return corners
 
 
 def _one_circle(xy, corners, w, r_in, ds, floor):
@@ -459,17 +487,29 @@ def _one_circle(xy, corners, w, r_in, ds, floor):
 
 
 def _polygonal(xy, c):
-    """Whether the outline's distance from the circle ``c`` has a low harmonic (orders 2 to
-    :data:`POLYGON_ORDERS` along the equally spaced points) more than :data:`POLYGON_POWER`
-    times the median power of those orders: the signature of a rounded polygon or an
-    ellipse, which roughness spreads over every order."""
+    """Whether the outline is a shape other than the circle ``c`` (:func:`_polygon_order`)."""
+    return _polygon_order(xy, c) > 0
+
+
+def _polygon_order(xy, c, amplitude=False):
+    """The order of the outline's strongest harmonic about the circle ``c`` where it is a
+    shape, else 0 (with ``amplitude``: the pair, the amplitude in the outline's units).
+
+    The outline's distance from ``c`` along its equally spaced points is a shape at order
+    k (2 to :data:`POLYGON_ORDERS`) when that order's power is more than
+    :data:`POLYGON_POWER` times the median power of those orders: the signature of a
+    rounded polygon or an ellipse, which roughness spreads over every order.
+    """
     d = np.hypot(xy[:, 0] - c.x, xy[:, 1] - c.y) - c.r
     p = np.abs(np.fft.rfft(d - d.mean())) ** 2
     hi = min(POLYGON_ORDERS, len(p) - 1)
-    if hi < POLYGON_ORDERS:
-        return False
-    band = p[2:hi + 1]
-    return bool(band.max() > POLYGON_POWER * float(np.median(band)))
+    k, amp = 0, 0.0
+    if hi >= POLYGON_ORDERS:
+        band = p[2:hi + 1]
+        j = int(np.argmax(band))
+        if band[j] > POLYGON_POWER * float(np.median(band)):
+            k, amp = j + 2, 2.0 * float(np.sqrt(band[j])) / len(d)
+    return (k, amp) if amplitude else k
 
 
 def _turn(xy, lo, hi, a0, a1, b0, b1):
