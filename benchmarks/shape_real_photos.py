@@ -15,7 +15,8 @@ Coins: the reference (where the 24 coins are, how big) comes from an independent
 scikit-image's Hough circle transform on Canny edges; a coin is found whole when one
 grain's centroid lies within 0.3 of its radius from the Hough centre and the grain's
 equivalent radius is within 15 % of the Hough radius. A coin's outline is close to a
-circle, so R should read near 0.9-1.0, and the same photo at 3x should agree. The clean
+circle, so R should read near 0.9-1.0, and the same photo at 2x and 3x should agree, on
+the mean and coin by coin (each coin is matched to its Hough circle at every size). The clean
 masks (what R reads when segmentation is not to blame) are the masks of the found coins
 by the method of scikit-image's coins tutorial (:func:`labkit.shape.reference.coin_masks`),
 measured as binary masks at 1x and as (bilinear) coverage masks at 3x.
@@ -94,15 +95,16 @@ def coins(factor, ref):
     t0 = time.perf_counter()
     res = measure_image(img, 2.5 * factor)
     dt = time.perf_counter() - t0
-    whole = []
-    for x, y, r in ref:
+    whole, index = [], []
+    for i, (x, y, r) in enumerate(ref):
         hits = [g for g in res.grains
                 if np.hypot(g.centroid_x_px / factor - x, g.centroid_y_px / factor - y) < 0.3 * r]
         ok = [g for g in hits
               if abs(g.equivalent_diameter_mm * 2.5 / 2 - r) < 0.15 * r]
         if len(hits) == 1 and ok:
             whole.append(ok[0])
-    return res, whole, dt
+            index.append(i)
+    return res, whole, dt, index
 
 
 def clean_masks():
@@ -192,14 +194,21 @@ def main():
     print(f"coins: Hough reference finds {len(ref)} coins, radius "
           f"{ref[:, 2].min():.0f}-{ref[:, 2].max():.0f} px")
     Rs = {}
-    for f in (1, 3):
-        res, whole, dt = coins(f, ref)
+    for f in (1, 2, 3):
+        res, whole, dt, index = coins(f, ref)
         R = np.array([g.roundness for g in whole])
-        Rs[f] = R
+        Rs[f] = dict(zip(index, R, strict=True))
         print(f"coins x{f}: {len(res.grains)} grains measured, {len(whole)} of {len(ref)} "
               f"coins found whole, R mean {R.mean():.3f} min {R.min():.3f}, S mean "
               f"{np.mean([g.sphericity for g in whole]):.3f}; specks {res.excluded_specks}; "
               f"warnings {list(getattr(res, 'warnings', ()))}; {dt:.2f} s")
+    for f in (2, 3):
+        # the same coin at two sizes (issue 17: "the same grain at 1x and 3x within 0.05")
+        both = sorted(set(Rs[1]) & set(Rs[f]))
+        d = np.array([abs(Rs[f][i] - Rs[1][i]) for i in both])
+        print(f"coins x{f} against x1, coin by coin ({len(both)} found whole at both): "
+              f"|R difference| mean {d.mean():.3f}, median {np.median(d):.3f}, max "
+              f"{d.max():.3f}; within 0.05: {(d <= 0.05).sum()} of {len(both)}")
     cm = clean_masks()
     print(f"coins, clean masks of the same {len(cm[1])} coins: R mean x1 {cm[1].mean():.3f} "
           f"(min {cm[1].min():.3f}), x3 {cm[3].mean():.3f} (min {cm[3].min():.3f}); mean "
