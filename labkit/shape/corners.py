@@ -354,7 +354,10 @@ def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
     themselves, so they are not cut into corners, and R does not change with resolution.
     An arc whose fitted circle exceeds CORNER_MAX_RADIUS r_in, lies outside the outline or
     bulges from its chord by less than MIN_SAGITTA tolerances is not a corner; the same
-    radius and side limits hold for two corners merged into one.
+    radius and side limits hold for two corners merged into one. The corners found are then
+    replaced by one circle where the whole outline is a rough disc (:func:`_one_circle`),
+    or sought again with the departure halved where it is a smooth rounded polygon with
+    fewer corners than its order (:data:`POLYGON_REFITS`, :data:`POLYGON_CONTRAST`).
     """
     n = len(xy)
     kap = curvature_closed(xy, CURVATURE_SMOOTHING * r_in / ds, ds)
