@@ -47,6 +47,7 @@ References
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -313,7 +314,7 @@ def outline_departure(xy: np.ndarray, ds: float, r_in: float,
 
 def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
                    noise: float | None = None, departure: float | None = None,
-                   _refits: int = 0) -> list[Corner]:
+                   _refits: int = 0, _whole=None) -> list[Corner]:
     """Corner circles of an equally spaced, lightly smoothed closed outline.
 
     Parameters
@@ -446,19 +447,43 @@ def corner_circles(xy: np.ndarray, ds: float, r_in: float, cut=None,
         corners.append(Corner(circ.x, circ.y, min(circ.r, r_in), int(lo % n), int(hi % n),
                               excluded, circ.r, tol))
     corners.sort(key=lambda k: k.start)
-    corners = _merge_adjacent(xy, corners, w, r_in, ds, floor)
+    whole = _whole or _WholeOutline(xy, ds, r_in, w)
+    corners = _merge_adjacent(xy, corners, w, r_in, floor, whole)
     corners = _drop_fragments(corners, n, ds)
-    one = _one_circle(xy, corners, w, r_in, ds, floor)
+    one = _one_circle(corners, r_in, floor, whole)
     if one is not corners or _refits >= POLYGON_REFITS or (cut is not None and cut.any()):
         return one
-    k, amp = _polygon_order(xy, _fit_rms(xy, w)[2], amplitude=True)
+    k, amp = whole.polygon
     if (k >= 3 and sum(not c.excluded for c in corners) < k and dep > 0
-            and amp >= POLYGON_CONTRAST * outline_roughness(xy, ds, r_in)):
-        return corner_circles(xy, ds, r_in, cut, noise, departure / 2, _refits + 1)
+            and amp >= POLYGON_CONTRAST * whole.roughness):
+        return corner_circles(xy, ds, r_in, cut, noise, departure / 2, _refits + 1, whole)
     return corners
 
 
-def _one_circle(xy, corners, w, r_in, ds, floor):
+class _WholeOutline:
+    """What the corner search reads of the whole outline, each computed once when first
+    asked for: its roughness (:func:`outline_roughness`), one circle fitted to all of it
+    (:func:`_fit_rms`: largest and RMS distance, circle) and its strongest shape harmonic
+    about that circle (:func:`_polygon_order`). None depends on the fit tolerance, so a
+    polygon refit of the same outline reuses them."""
+
+    def __init__(self, xy, ds, r_in, w):
+        self.xy, self.ds, self.r_in, self.w = xy, ds, r_in, w
+
+    @cached_property
+    def roughness(self):
+        return outline_roughness(self.xy, self.ds, self.r_in)
+
+    @cached_property
+    def fit(self):
+        return _fit_rms(self.xy, self.w)
+
+    @cached_property
+    def polygon(self):
+        return _polygon_order(self.xy, self.fit[2], amplitude=True)
+
+
+def _one_circle(corners, r_in, floor, whole):
     """The corners, or one circle for the whole outline where it is a rough disc.
 
     Corners grown on a rough disc can stop at the roughness's larger bumps and leave small
@@ -467,7 +492,7 @@ def _one_circle(xy, corners, w, r_in, ds, floor):
     within the limits of a merge (largest distance within :data:`MERGE_TOLERANCE` of the
     corners' largest tolerance, radius at most :data:`CORNER_MAX_RADIUS` r_in, RMS distance
     within :data:`MERGE_RMS_FACTOR` roughnesses) and no low harmonic of its departure stands
-    above the roughness (:func:`_polygonal`), the outline is that circle.
+    above the roughness (:func:`_polygon_order`), the outline is that circle.
 
     The merge's floor of :data:`MERGE_RMS_FLOOR` r_in is not applied: it is there for a
     smooth rim's departure over a side, and over a whole outline it passed smooth rounded
@@ -476,22 +501,17 @@ def _one_circle(xy, corners, w, r_in, ds, floor):
     whole outline leaves 5.9-11.2 roughnesses, discs 3.2-6.1). Not for a grain with a
     corner on an artificial cut, which is not a whole outline.
     """
-    n = len(xy)
+    n = len(whole.xy)
     if not corners or any(k.excluded for k in corners) or (
             len(corners) == 1 and (corners[0].stop - corners[0].start + 1) % n == 0):
         return corners
-    res, rms, c = _fit_rms(xy, w)
+    res, rms, c = whole.fit
     tol = max(k.tol for k in corners)
     if (res <= MERGE_TOLERANCE * tol and c.r <= CORNER_MAX_RADIUS * r_in
-            and rms <= max(MERGE_RMS_FACTOR * outline_roughness(xy, ds, r_in), floor)
-            and not _polygonal(xy, c)):
+            and rms <= max(MERGE_RMS_FACTOR * whole.roughness, floor)
+            and not whole.polygon[0]):
         return [Corner(c.x, c.y, min(c.r, r_in), 0, n - 1, False, c.r, tol)]
     return corners
-
-
-def _polygonal(xy, c):
-    """Whether the outline is a shape other than the circle ``c`` (:func:`_polygon_order`)."""
-    return _polygon_order(xy, c) > 0
 
 
 def _polygon_order(xy, c, amplitude=False):
@@ -598,7 +618,7 @@ def _drop_fragments(corners, n, ds):
     return keep
 
 
-def _merge_adjacent(xy, corners, w, r_in, ds, floor):
+def _merge_adjacent(xy, corners, w, r_in, floor, whole):
     """Join neighbouring corners that one circle fits (an arc split by noise: largest
     distance within :data:`MERGE_TOLERANCE` tolerances, RMS distance within
     :data:`MERGE_RMS_FACTOR` roughnesses or :data:`MERGE_RMS_FLOOR` r_in), when that circle
@@ -624,8 +644,8 @@ def _merge_adjacent(xy, corners, w, r_in, ds, floor):
             if res > MERGE_TOLERANCE * tol:
                 continue
             if rms_tol is None:
-                rms_tol = max(MERGE_RMS_FACTOR * outline_roughness(xy, ds, r_in),
-                              MERGE_RMS_FLOOR * r_in, floor)
+                rms_tol = max(MERGE_RMS_FACTOR * whole.roughness, MERGE_RMS_FLOOR * r_in,
+                              floor)
             if rms > rms_tol:
                 continue
             # the merged arc is a new corner: the same limits as a grown one

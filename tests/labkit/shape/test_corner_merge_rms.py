@@ -4,12 +4,12 @@ RMS distance from it stays at the outline's roughness (``corners.MERGE_RMS_FACTO
 tolerance: a rough rounded hexagon's systematic departure from one circle is smaller than
 its roughness's largest deviation, but raises the RMS. And the whole outline is one circle
 where a circle fits it as a merge must and no low harmonic stands above the roughness
-(``corners._one_circle``, ``corners._polygonal``)."""
+(``corners._one_circle``, ``corners._polygon_order``)."""
 
 import numpy as np
 import pytest
 
-from labkit.shape.corners import _polygonal, outline_roughness
+from labkit.shape.corners import _polygon_order, outline_roughness
 from labkit.shape.geometry import Circle
 from labkit.shape.measure import measure_image
 from labkit.shape.synth import disc, render_photo, rounded_ngon
@@ -51,10 +51,10 @@ def test_a_rounded_polygon_is_told_from_roughness_by_its_harmonic():
     def outline(r):
         return np.column_stack([r * np.cos(t), r * np.sin(t)])
 
-    assert not _polygonal(outline(70.0 + w), circle)
+    assert _polygon_order(outline(70.0 + w), circle) == 0
     # a rounded hexagon of R 0.8 departs from its circle by about +-0.015 r_in in order 6:
     # +-1 px at 70 px, a power (1400 * 1.0 / 2)^2 = 4.9e5, 360 medians
-    assert _polygonal(outline(70.0 + w + 1.0 * np.cos(6 * t)), circle)
+    assert _polygon_order(outline(70.0 + w + 1.0 * np.cos(6 * t)), circle) == 6
 
 
 def test_outline_roughness_is_the_rms_about_short_circles():
