@@ -118,6 +118,11 @@ def drum_radius(area: float, fill_fraction: float, solid_fraction: float = 0.8) 
     return math.sqrt(area / (solid_fraction * fill_fraction * math.pi))
 
 
+def _envelope_bin(r) -> float:
+    """Width (m) of the surface envelope's bins: one median disk diameter."""
+    return 2.0 * float(np.median(r))
+
+
 def drum_surface_angle(x, y, r, radius: float, band: float = 0.6,
                        bin_width: float | None = None) -> float:
     """Slope angle (deg, >= 0) of the upper envelope of disks ``x, y, r`` (m, gravity along
@@ -134,7 +139,7 @@ def drum_surface_angle(x, y, r, radius: float, band: float = 0.6,
     """
     x, y, r = (np.asarray(v, dtype=float) for v in (x, y, r))
     half = band * radius
-    dx = 2.0 * float(np.median(r)) if bin_width is None else float(bin_width)
+    dx = _envelope_bin(r) if bin_width is None else float(bin_width)
     m = np.abs(x) < half
     xs, top = x[m], y[m] + r[m]
     b = np.floor((xs + half) / dx).astype(np.int64)
@@ -275,7 +280,7 @@ def rotating_drum(grains: GrainSet, *, friction: float, wall_friction: float,
                f"{n_spin} + {n_meas} samples of {steps_per} steps")
     phi = 0.0
     angles, times, surface = [], [], []
-    bin_width = 2.0 * float(np.median(snap.r))   # the disks' sizes do not change
+    bin_width = _envelope_bin(snap.r)   # once: the disks' sizes do not change
     for k in range(n_spin + n_meas):
         # gravity turns with the drum's angle at the middle of the interval
         mid = phi + 0.5 * omega * steps_per * sim.dt
