@@ -88,9 +88,9 @@ def main(argv=None) -> int:
     out = work / "out"
     times["diagnose"], text = _labkit(["diagnose", str(work / "meas.csv"), "--model",
                                        str(MODEL), "--out", str(out), *w])
-    first = next((ln for ln in text.splitlines() if ln.startswith("missing effect")
-                  or ln.startswith("no effect") or ln.startswith("unexplained")
-                  or ln.startswith("partly")), text.splitlines()[-1] if text else "")
+    verdicts = ("missing effect", "no effect", "unexplained", "partly")
+    first = next((ln for ln in text.splitlines() if ln.startswith(verdicts)),
+                 text.splitlines()[-1] if text else "")
     times["validate --with"], _ = _labkit(["validate", str(work / "meas.csv"), "--model",
                                            str(MODEL), "--with", args.effect, "--out",
                                            str(out), "--json", *w])
