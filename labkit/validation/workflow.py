@@ -152,7 +152,12 @@ def second_start(predict: Predictor, model: ModelFile, table: MeasurementTable,
     seed 4 R15 ended at chi2 5.1 with cohesion 0.0047 (truth 0.0058) against 24.7 and
     0.0012 from the warm start.
     The second fit costs as many runs again, so it runs only when the first did not
-    converge, and not when ``restart`` changes nothing.
+    converge, not when ``restart`` changes nothing, and not when the first fit's chi-square
+    is already at or below its degrees of freedom (residuals no larger than the noise: a
+    second fit could lower it only by fitting the noise). The CI's base-plate case
+    (tests/labkit/validation/test_hidden_dem.py) stopped after its five steps at chi2 1.8 on
+    5 dof; its second fit, 360 drum runs and half the case's wall time, ended at 1.6 and was
+    not kept.
 
     The two are compared by the Gaussian -2 log-likelihood, ``chi2 + sum(ln sigma_i^2)``,
     not by chi-square alone: each fit weighs its rows by its own seed scatter, and where the
@@ -166,6 +171,10 @@ def second_start(predict: Predictor, model: ModelFile, table: MeasurementTable,
     alt = model.with_start(restart)
     if alt.start_values() == model.start_values():
         return cal
+    if 0 < cal.dof and cal.chi2 <= cal.dof:
+        note = (f"chi2 {cal.chi2:.1f} on {cal.dof} dof is already within the noise, so no "
+                "second fit was run")
+        return replace(cal, warnings=tuple(cal.warnings) + (note,))
     cal2 = calibrate(predict, alt, table, seeds=seeds, max_iter=max_iter,
                      model_sd_deg=model_sd_deg)
 

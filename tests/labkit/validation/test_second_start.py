@@ -140,3 +140,27 @@ def test_the_command_line_summary_says_which_fit_was_kept():
     lines = [ln for ln in buf.getvalue().splitlines() if ln.startswith("  fit: ")]
     assert lines and lines[-1].endswith(": kept")
     assert "second fit from friction=0.4" in lines[-1]
+
+
+def test_no_second_fit_when_the_first_is_already_within_the_noise(monkeypatch):
+    # the stalled fit (8 rows, 2 parameters: 6 dof) given chi2 6.0 (= dof) is left alone;
+    # at 6.1 the second fit runs. The gate's case: the CI's base-plate re-fit stopped after
+    # its 5 steps at chi2 1.8 on 5 dof, and its second fit (as many runs again) ended at 1.6
+    from dataclasses import replace
+
+    import labkit.validation.workflow as wf
+
+    _, after = refit(2.5, restart=False)
+    cal = after.calibration
+    assert not cal.converged and cal.dof == 6
+    calls = []
+    monkeypatch.setattr(wf, "calibrate", lambda *a, **k: calls.append(1) or cal)
+    model = add_effects(ModelFile.from_dict(MODEL), ["cohesion"], {"cohesion": 1.0})
+    warm = model.with_start({"friction": 1.1})
+    within = second_start(flat_predict, warm, after.table, replace(cal, chi2=6.0),
+                          model.start_values())
+    assert calls == [] and within.chi2 == 6.0
+    assert within.warnings[-1] == ("chi2 6.0 on 6 dof is already within the noise, so no "
+                                   "second fit was run")
+    second_start(flat_predict, warm, after.table, replace(cal, chi2=6.1), model.start_values())
+    assert calls == [1]
