@@ -15,7 +15,9 @@ liquid bridge, outside the candidates) it must say "unexplained".
 
 Cost: about 1,350 drum runs of 0.5-1.5 s, 658 s on an idle 2-core machine (cohesion, with 4
 seeds a row, 248 s of it); ``python benchmarks/diagnose_hidden.py --after-iter 5`` prints the
-same five cases as a table with timings.
+same five cases as a table with timings. The base-plate case alone (the longest in the
+default run): 464 drum runs, 222 s with its two workers on an idle machine, since a re-fit
+already within the noise gets no second fit (784 runs and 377 s before; workflow.second_start).
 """
 
 import math
