@@ -85,6 +85,10 @@ def main(argv=None) -> int:
     ap.add_argument("--after-iter", type=int, default=MAX_ITER,
                     help=f"Gauss-Newton steps of the re-fit with the effect (default "
                          f"{MAX_ITER}, labkit validate's --max-iter)")
+    ap.add_argument("--only", default=None,
+                    help="run just these case numbers (comma list, 1-based); the others are "
+                         "drawn and skipped, so a case replays with its design, truth and "
+                         "noise of the whole run")
     args = ap.parse_args(argv)
     seeds = tuple(int(s) for s in args.seeds.split(","))
     out = Path(args.out or f"out/bench_randomized_{args.world}")
@@ -109,7 +113,9 @@ def main(argv=None) -> int:
 
     res = run_randomized(predict, world, args.cases, seed=args.seed, noise_deg=args.noise,
                          seeds=seeds, progress=tick, signatures_at=args.signatures,
-                         base_iter=args.base_iter, after_iter=args.after_iter)
+                         base_iter=args.base_iter, after_iter=args.after_iter,
+                         only=None if args.only is None else
+                         [int(x) for x in args.only.split(",")])
     wall = time.perf_counter() - t0
     summ = summarize(res, noise_deg=args.noise)
     summ.update(world=args.world, seed=args.seed, wall_s=wall,

@@ -31,6 +31,11 @@ candidate (``k`` strength values):
   cannot tell it from a change of the calibrated parameters);
 * a candidate whose strength interval lies wholly outside its physical bounds
   (``lower``, ``upper``) is implausible and ranked after the plausible ones;
+* whether it acts at all: the Wald test of ``beta = 0`` (every level "off"),
+  ``W = beta^T cov^-1 beta`` against ``F(k, dof)`` at 5 %; for one level this is its 95 %
+  interval holding "off", for several it tests the levels jointly (their intervals may each
+  hold "off" where they share a direction the calibrated parameters nearly absorb); a
+  candidate not shown to act is not named;
 * a lower-ranked candidate ``b`` is confusable with ``a`` when ``b``'s projected
   signatures can reproduce what ``a`` fitted: the cosine between ``A_a beta_a`` and the
   span of ``A_b`` exceeds :data:`CONFUSABLE_COS`;
@@ -188,6 +193,8 @@ class CandidateResult:
     plausible: bool = True
     cv_explained: float = math.nan
     significant: bool = True
+    #: p-value of the joint Wald test that the effect does not act (every level "off")
+    p_act: float = math.nan
     #: where a re-fit starts each level (:meth:`Diagnosis.strengths`)
     start: np.ndarray | None = None
 
@@ -500,12 +507,21 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
         start = _start(s, strength, r, sig, n)
         lo_i, hi_i = strength - tq * se, strength + tq * se
         plausible = bool(np.all((hi_i >= s.lower) & (lo_i <= s.upper)))
-        # an interval that holds the "off" value on every level cannot tell the effect
-        # from its absence
-        significant = bool(np.any((lo_i > s.off) | (hi_i < s.off)))
+        # whether the effect acts at all: the Wald test of its fitted levels against "off",
+        # jointly (F with kk and dof_c degrees of freedom on the Birge-scaled covariance).
+        # For one level it is the 95 % interval holding "off". For several, the joint test
+        # is the one that holds its 5 %: each level's interval may hold "off" while
+        # together they exclude it (seed 8 R12 of the randomized benchmark, a slippery
+        # steel plate: 83 % explained, delta-BIC -1751, cross-validated 78 %, yet every
+        # per-plate interval, widened 6.8x by what the linear signature leaves, held the
+        # calibrated friction), and one of many levels outside its interval is no
+        # evidence by itself
+        p_act = _wald_p(beta[used], cov[np.ix_(used, used)], max(dof_c, 1)) \
+            if used.any() and ident > 1e-9 else 1.0
+        significant = p_act < 0.05
         note = ""
         if plausible and not significant:
-            note = "its interval holds the value without the effect: not shown to act"
+            note = _unshown_text(k, p_act) + ": not shown to act"
         if not plausible:
             note = (f"fitted strength outside its physical range [{s.lower:g}, {s.upper:g}]: "
                     "not this effect")
@@ -523,7 +539,8 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
             strength_lo=lo_i, strength_hi=hi_i, beta_se=se, plausible=plausible,
             explained=float(explained), delta_bic=float(dbic), chi2_after=chi2_c,
             p_after=p_after, identifiability=ident, noise_ratio=float(s.noise_ratio),
-            note=note, cv_explained=float(cv), significant=significant, start=start))
+            note=note, cv_explained=float(cv), significant=significant, p_act=p_act,
+            start=start))
     results.sort(key=lambda c: (not c.plausible or c.identifiability < IDENTIFIABLE_MIN,
                                 c.delta_bic))
     results = [CandidateResult(**{**c.__dict__, "rank": i + 1}) for i, c in enumerate(results)]
@@ -610,13 +627,38 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
             msg += (f" (best: {best.name}, {100 * best.explained:.0f} % explained, "
                     f"delta-BIC {best.delta_bic:+.1f}; {_cv_text(best)}"
                     + (": it fits only the rows it was fitted on" if overfit else "")
-                    + (": its interval holds the value without the effect" if unshown
+                    + (": " + _unshown_text(len(best.levels), best.p_act) if unshown
                        and not overfit else "") + ")")
         if follows:
             msg += "; " + _follows_text(follows, "it still follows")
     return Diagnosis(verdict=verdict, best=name, ranking=tuple(results),
                      confusions=tuple(confusions), chi2=chi2_0, dof=dof0, p_value=p0,
                      follows=follows, message=msg, association=tuple(assoc_base))
+
+
+def _unshown_text(levels: int, p_act: float) -> str:
+    if levels == 1:
+        return "its interval holds the value without the effect"
+    return (f"its levels together do not differ from the value without the effect (F test "
+            f"p = {p_act:.2g})")
+
+
+def _wald_p(beta: np.ndarray, cov: np.ndarray, dof: int) -> float:
+    """p-value of the Wald test that every entry of ``beta`` is 0, with covariance ``cov``
+    estimated on ``dof`` degrees of freedom (F with ``len(beta)`` and ``dof``).
+
+    Examples
+    --------
+    One level: the two-sided t test, beta / se = 2.0 on 6 dof
+
+    >>> round(_wald_p(np.array([2.0]), np.array([[1.0]]), 6), 4)
+    0.0924
+    """
+    k = beta.size
+    if k == 0 or not np.all(np.isfinite(cov)):
+        return 1.0
+    w = float(beta @ np.linalg.pinv(cov) @ beta)
+    return float(stats.f.sf(w / k, k, dof))
 
 
 def _start(s: Signature, strength: np.ndarray, r: np.ndarray, sig: np.ndarray,
@@ -676,8 +718,15 @@ def _cv_text(c: CandidateResult) -> str:
 
 def _strength_text(c: CandidateResult) -> str:
     parts = []
-    for lv, v, lo, hi in zip(c.levels, c.strength, c.strength_lo, c.strength_hi, strict=True):
+    starts = c.strength if c.start is None else c.start
+    for lv, v, lo, hi, st in zip(c.levels, c.strength, c.strength_lo, c.strength_hi, starts,
+                                 strict=True):
         txt = f"{v:.3g} [{lo:.3g}, {hi:.3g}]"
+        if not math.isclose(st, v, rel_tol=1e-6, abs_tol=1e-12):
+            # a straight-line extrapolation or a value outside the range (a negative
+            # friction): say where the re-fit starts instead, so the number is not taken
+            # for the effect's strength
+            txt += f" (linear estimate; the re-fit starts at {st:.3g})"
         parts.append(txt if lv is None else f"{lv}: {txt}")
     return "; ".join(parts)
 

@@ -15,7 +15,9 @@ registry), synthesises the measurements, diagnoses, adds the named effect and re
   measured on the model: truth with and without the effect, same seeds), the rate of
   the right effect ranked first (or flagged confusable with the first), and of its re-fitted
   strength within 30 % of the truth;
-- the distribution of RMSE-after / noise.
+- the distribution of RMSE-after / noise;
+- the rate, over those same cases, of a verdict ("effect" or "partly explained") that names
+  the truth: what a user who reads only the verdict would add.
 
 The world (factors, model, truths) is data: :func:`toy_world`-style worlds for an analytic
 model are built by the caller; :func:`drum_world` is the DEM drum of the standard check.
@@ -150,7 +152,7 @@ def _effect_size(predict, case: HiddenCase, design: pd.DataFrame, world: World,
 def run_randomized(predict, world: World, n_cases: int, *, seed: int = 0,
                    noise_deg: float = 0.5, seeds=(1, 2), base_iter: int = MAX_ITER,
                    after_iter: int = MAX_ITER, truth_predict=None, progress=None,
-                   signatures_at: str = "calibrated") -> pd.DataFrame:
+                   signatures_at: str = "calibrated", only=None) -> pd.DataFrame:
     """Run ``n_cases`` random cases; one row per case (see :func:`summarize`).
 
     By default every step takes the users' path: the candidates' signatures where the base
@@ -159,11 +161,17 @@ def run_randomized(predict, world: World, n_cases: int, *, seed: int = 0,
     for the base model (``base_iter``) and for the model with the effect (``after_iter``) as
     ``labkit diagnose`` and ``labkit validate --with`` take (:data:`MAX_ITER`; the benchmark
     took 2 and 4 until 2026-12-18, and re-fits still improving after 4 steps were scored as
-    failures a user would not have seen)."""
+    failures a user would not have seen).
+
+    ``only`` (case numbers, 1-based) runs just those cases: the others are still drawn, so
+    a case replayed alone gets the design, truth and noise it had in the whole run."""
     rng = np.random.default_rng(seed)
+    only = None if only is None else {int(k) for k in only}
     out = []
     for k in range(n_cases):
         design, case, info = draw_case(world, rng, k + 1)
+        if only is not None and k + 1 not in only:
+            continue
         tp = truth_predict or predict
         size, beyond = _effect_size(tp, case, design, world, seeds)
         res = run_hidden(predict, world.model, design, case, noise_deg=noise_deg,
@@ -187,6 +195,10 @@ def run_randomized(predict, world: World, n_cases: int, *, seed: int = 0,
                "ranked_first": res.ranking[0] if res.ranking else None,
                "confusable": ",".join(res.confusable_with_first),
                "wrong_strong": bool(wrong), "right_first": first_ok,
+               # the verdict itself names the truth (or one confusable with it): what a
+               # user reading only the verdict would add
+               "right_named": truth is not None and named is not None and
+               (named == truth or truth in res.confusable_with_first),
                "strength_fitted": _fmt(fitted), "truth_value": _fmt(case.truth_value),
                "strength_ok": strength_ok, "truth_in_95ci": covered,
                "rmse_before": res.rmse_before,
@@ -230,6 +242,8 @@ def summarize(results: pd.DataFrame, *, noise_deg: float = 0.5) -> dict:
     right = float(big["right_first"].mean()) if len(big) else math.nan
     sok = big["strength_ok"].dropna()
     strength = float(sok.astype(bool).mean()) if len(sok) else math.nan
+    named = float(big["right_named"].mean()) if len(big) and "right_named" in big else \
+        math.nan
     cov = big["truth_in_95ci"].dropna()
     coverage = float(cov.astype(bool).mean()) if len(cov) else math.nan
     ratio = results["rmse_after_over_noise"].dropna().astype(float)
@@ -238,7 +252,8 @@ def summarize(results: pd.DataFrame, *, noise_deg: float = 0.5) -> dict:
     return {
         "cases": n, "single_effect_cases": len(single), "cases_effect_ge_2sd": len(big),
         "wrong_strong_rate": wrong,
-        "right_first_rate": right, "strength_within_30pct_rate": strength,
+        "right_first_rate": right, "right_named_rate": named,
+        "strength_within_30pct_rate": strength,
         "truth_in_95ci_rate": coverage,
         "rmse_after_over_noise_median": float(ratio.median()) if len(ratio) else math.nan,
         "rmse_after_over_noise_p90": float(ratio.quantile(0.9)) if len(ratio) else math.nan,

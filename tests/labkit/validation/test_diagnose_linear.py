@@ -232,6 +232,47 @@ def test_an_effect_whose_interval_holds_its_off_value_is_not_named():
     assert "its interval holds the value without the effect" in d.message
 
 
+def _two_plates(wave):
+    # two plates (rows 1-4, 5-8); the calibrated parameter is nearly a common shift, so the
+    # plates' sum is almost absorbed and each plate's own interval is wide, while their
+    # difference is sharp. Residual: plate a +1, plate b -1 deg, plus ``wave`` deg (RMS
+    # over the rows x sqrt 8 = 0.9 wave) of a pattern no column follows
+    a = (X <= 4).astype(float)
+    u = ONE + 0.05 * (X - X.mean())
+    m = np.column_stack([a, 1 - a])
+    plates = Signature("plates", "p.plates", 0.0, 1.0, ("a", "b"), m, np.zeros_like(m),
+                       (), -math.inf, math.inf)
+    w = np.cos(np.pi * X / 2.0 + 0.3)
+    q, _ = np.linalg.qr(np.column_stack([u, m]))
+    w -= q @ (q.T @ w)
+    w *= 0.9 / np.linalg.norm(w)
+    return diagnose(2 * a - 1 + wave * w, np.full(N, 0.5), u[:, None], [plates])
+
+
+def test_levels_that_differ_jointly_are_named_though_each_interval_holds_off():
+    # wave 1: in noise units the candidate leaves chi2 (0.9 / 0.5)^2 = 3.24 on 8 - 1 - 2 =
+    # 5 dof (Birge ratio 1) of 34.92 the calibration left, so the Wald statistic is the
+    # explained 34.92 - 3.24 = 31.68 and F = 31.68 / 2 on (2, 5) dof: p = 0.0069. Each
+    # plate alone: 1 +/- 2.57 x 2.857 and -1 +/- 2.57 x 3.487, both holding 0
+    d = _two_plates(1.0)
+    top = d.ranking[0]
+    assert np.all(top.strength_lo < 0) and np.all(top.strength_hi > 0)
+    assert top.strength == pytest.approx([1.0, -1.0], abs=1e-9)
+    assert top.significant
+    assert d.verdict == "effect" and d.best == "plates"
+    assert stats.f.sf(31.68 / 2, 2, 5) == pytest.approx(0.0069, abs=5e-5)
+
+
+def test_levels_that_do_not_differ_jointly_are_not_named():
+    # wave 3: the candidate leaves 9 x 3.24 = 29.16 on 5 dof (Birge ratio 5.83); the Wald
+    # statistic is (60.84 - 29.16) / 5.832 = 5.43, F = 2.72 on (2, 5) dof: p = 0.16
+    d = _two_plates(3.0)
+    assert not d.ranking[0].significant
+    assert d.verdict == "unexplained" and d.best is None
+    assert "its levels together do not differ from the value without the effect " \
+        "(F test p = 0.16)" in d.message
+
+
 def test_a_row_alone_at_its_level_does_not_sink_the_cross_validation():
     # a drum case of the randomized benchmark (seed 4, R7, 2026-12-18): 8 rows, grain
     # friction calibrated (jw), a base-plate friction per plate (aw: a disk row feels its
