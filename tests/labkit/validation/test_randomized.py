@@ -63,3 +63,18 @@ def test_signatures_at_calibrated_probe_the_candidates_where_the_base_fit_ends(m
     res = run_randomized(toy_predict, toy_world(), 2, seed=7, signatures_at="calibrated")
     assert len(seen) == 2 and all(abs(f - 0.5) > 1e-3 for f in seen)
     assert len(res) == 2
+
+
+def test_a_case_replayed_alone_gets_the_row_it_had_in_the_whole_run():
+    # the other cases are still drawn (their designs, truths and the noise seed follow
+    # the case number), so case 5 alone is case 5 of the run: measured on the toy, seed 7
+    whole = run_randomized(toy_predict, toy_world(), 6, seed=7)
+    alone = run_randomized(toy_predict, toy_world(), 6, seed=7, only=[5])
+    assert list(alone["case"]) == ["R5"]
+    a, b = whole.iloc[4].to_dict(), alone.iloc[0].to_dict()
+
+    def same(x, y):
+        missing = (x is None or x != x) and (y is None or y != y)
+        return missing or x == y
+
+    assert {k for k in a if not same(a[k], b[k])} == set()
