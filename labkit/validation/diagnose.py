@@ -616,6 +616,26 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
             msg += (f"; something else remains (p = {best.p_after:.2g} after it)"
                     + (", " + _follows_text(follows, "following") if follows else "")
                     + ": add it and diagnose again")
+        elif covariates is not None:
+            # within the noise after it, yet what it leaves may still line up with a
+            # recorded column (the effect standing in for something along that column): the
+            # test is shown either way. Said to follow only when significant over all the
+            # columns tested (Bonferroni): on the toy world about one correct "effect"
+            # verdict in four left a column at p < 0.05 by chance with ~6 columns tested
+            assoc = covariate_association(left_after(best) * sig, covariates)
+            if assoc:
+                a = assoc[0]
+                p_all = min(1.0, a["p_value"] * len(assoc))
+                stat = f"{a['test']} {a['signed']:+.2f}, p = {a['p_value']:.2g}"
+                if p_all < P_FOLLOWS:
+                    follows = a
+                    msg += (f"; what it leaves still follows {a['covariate']} ({stat}; "
+                            f"{p_all:.2g} over the {len(assoc)} columns tested): it may "
+                            f"stand in for something that acts along {a['covariate']}")
+                else:
+                    msg += (f"; what it leaves follows no recorded column (strongest: "
+                            f"{a['covariate']}, {stat}, {p_all:.2g} over the "
+                            f"{len(assoc)} columns tested)")
     else:
         verdict, name = "unexplained", None
         after = r_perp if best is None or not strong else left_after(best)

@@ -157,6 +157,34 @@ def test_effect_that_leaves_something_says_what_the_rest_follows():
         in d.message
 
 
+def test_an_effect_within_the_noise_still_shows_what_it_leaves_along_the_columns():
+    # the tilt (chi2 168) plus a bend worth chi2 8: what the tilt leaves (chi2 8 on 6 dof,
+    # p = 0.24) is within the noise, so the verdict is "effect"; the bend is a recorded
+    # column, so the residual left follows it exactly (pearson +1), p far below 0.05 / 2
+    # (two columns tested): it may stand in for something along it
+    xc = X - X.mean()
+    bend = xc**2 - (xc**2).mean()
+    bend -= (bend @ xc) / (xc @ xc) * xc
+    bend *= math.sqrt(8) * 0.5 / np.linalg.norm(bend)
+    noise_col = [2.0, 1, 4, 3, 2, 4, 1, 3]          # pearson -0.29 with the bend, p = 0.48
+    cov = pd.DataFrame({"bend": bend, "noise_col": noise_col})
+    d = diagnose(xc + bend, np.full(N, 0.5), ONE[:, None], [sig("tilt", X)], cov)
+    assert d.ranking[0].p_after == pytest.approx(stats.chi2.sf(8, 6), rel=1e-9)
+    assert d.verdict == "effect" and d.best == "tilt"
+    assert d.follows["covariate"] == "bend"
+    assert "what it leaves still follows bend (pearson +1.00, p = " in d.message
+    assert "over the 2 columns tested): it may stand in for something that acts along " \
+        "bend" in d.message
+    # without that column the test is still shown, and names nothing
+    d = diagnose(xc + bend, np.full(N, 0.5), ONE[:, None], [sig("tilt", X)],
+                 cov[["noise_col"]])
+    a = covariate_association(bend / 0.5 * 0.5, cov[["noise_col"]])[0]
+    assert d.verdict == "effect" and d.follows is None
+    assert (f"what it leaves follows no recorded column (strongest: noise_col, pearson "
+            f"{a['signed']:+.2f}, p = {a['p_value']:.2g}, {a['p_value']:.2g} over the 1 "
+            "columns tested)") in d.message
+
+
 def test_implausible_strength_is_not_named():
     r = 5.0 * (X - X.mean())                     # needs strength 5 from a [0, 1] effect
     d = diagnose(r, np.full(N, 0.5), ONE[:, None], [sig("tilt", X, lower=0.0, upper=1.0)])
