@@ -305,13 +305,15 @@ def _fd_step(theta, step, lower, upper):
     return upper - theta if upper - theta >= theta - lower else lower - theta
 
 
-def _jacobian(predict, param, theta, runs0, seeds, noise_se=None):
+def _jacobian(predict, param, theta, runs0, seeds, noise_se=None, tried=None):
     """Finite-difference sensitivities (rows x parameters) and their seed errors.
 
     A group's step is doubled (at most ``MAX_WIDEN`` times a call, to at most half the
     range) while the change it makes is not :func:`shift_detectable`;
     ``param.step`` keeps the widened step for the following iterations. Returns
-    ``(jac, jse, runs)``.
+    ``(jac, jse, runs)``. Every perturbed point run is appended to ``tried`` (a list, when
+    given) as ``(theta, rows, runs of those rows)``: they are model evaluations like any
+    other, which the fit falls back on (:func:`calibrate`).
     """
     n = len(param.base)
     p = len(param.names)
@@ -328,6 +330,8 @@ def _jacobian(predict, param, theta, runs0, seeds, noise_se=None):
                 t[j] = theta[j] + h[k]
             pert = evaluate(predict, param, t, seeds, rows)
             count += pert.size
+            if tried is not None:
+                tried.append((t, rows, pert))
             diff = pert - runs0[rows]
             half = [0.5 * (param.upper[j] - param.lower[j]) for j in grp]
             room = any(param.step[j] < hf for j, hf in zip(grp, half, strict=True))
@@ -343,6 +347,28 @@ def _jacobian(predict, param, theta, runs0, seeds, noise_se=None):
             if d.shape[1] > 1:
                 jse[rows[sel], j] = d.std(axis=1, ddof=1) / math.sqrt(d.shape[1])
     return jac, jse, count
+
+
+def _best_fd_point(points, runs, chi2, chi2_of):
+    """The finite-difference point of lowest chi-square, when below ``chi2``, as
+    ``(theta, runs, chi2, sigma)``; else None.
+
+    Why: where the angle barely follows a parameter, its finite difference is doubled
+    until the step spans much of the range, and the secant over it can point the wrong
+    way. Every Gauss-Newton and coordinate trial then goes downhill in the model and up
+    in chi-square, while a point already run lies lower. Seed 9 R2 of the randomized
+    drum benchmark (no hidden effect, two-ball clumps): from friction 0.4 (chi2 27.3),
+    the difference to 0.8 read -0.04 deg and sent every trial towards 0.05, yet the
+    point at 0.6 had been run on the way. The truth, 0.63, gives chi2 7.9.
+    """
+    best = None
+    for t, rows, part in points:
+        trial = runs.copy()
+        trial[rows] = part
+        c, sg = chi2_of(trial)
+        if c < chi2 - 1e-9 and (best is None or c < best[2]):
+            best = (t.copy(), trial, c, sg)
+    return best
 
 
 def _coordinate_step(predict, param, theta, runs, js, g, seeds, chi2, chi2_of):
@@ -451,8 +477,10 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
     lam = 1e-3
     while p and it < max_iter:
         it += 1
+        fd_points: list = []
         jac, jse, cnt = _jacobian(predict, param, theta, runs, seeds,
-                                  noise_se=float(_model_se(runs, model_sd_deg)[1][0]))
+                                  noise_se=float(_model_se(runs, model_sd_deg)[1][0]),
+                                  tried=fd_points)
         n_runs += cnt
         jw = jac / sig[:, None]
         rw = (y - runs.mean(axis=1)) / sig
@@ -500,6 +528,14 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
             moved, cnt = _coordinate_step(predict, param, theta, runs, js, g, seeds, chi2,
                                           chi2_of)
             n_runs += cnt
+            if moved is None:
+                moved = _best_fd_point(fd_points, runs, chi2, chi2_of)
+                if moved is not None:
+                    where = ", ".join(f"{lb}={v:.4g}"
+                                      for lb, v in zip(param.labels, moved[0], strict=True))
+                    warnings.append(f"no step lowered chi2 {chi2:.1f}; moved to the "
+                                    f"finite-difference point {where} (chi2 "
+                                    f"{moved[2]:.1f}) and went on")
             if moved is not None:
                 theta, runs, chi2, sig = moved
                 path.append(chi2)

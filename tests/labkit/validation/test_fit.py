@@ -256,10 +256,15 @@ def test_a_joint_step_that_fails_on_one_level_still_moves_the_other(monkeypatch)
     assert cal.theta[1] == pytest.approx(0.3)
     assert cal.chi2 == pytest.approx(0.12, abs=1e-3)
     assert cal.converged
-    # without the single-parameter step the fit does not leave the start
+    # without the single-parameter step, only the finite-difference points are left to
+    # fall back on (sand A's at 0.35 is lower), and without those too the fit does not
+    # leave the start
     import labkit.validation.fit as fit
 
     monkeypatch.setattr(fit, "_coordinate_step", lambda *a, **k: (None, 0))
+    fd_only = calibrate(half_spiky, m, t, max_iter=6)
+    assert fd_only.theta[0] > 0.3 + 0.049
+    monkeypatch.setattr(fit, "_best_fd_point", lambda *a, **k: None)
     stuck = calibrate(half_spiky, m, t, max_iter=6)
     assert stuck.theta[0] == pytest.approx(0.3) and not stuck.converged
 
@@ -285,3 +290,35 @@ def test_a_short_step_that_still_gains_does_not_end_the_fit(monkeypatch):
     monkeypatch.setattr(fit, "SMALL_STEP_GAIN", math.inf)
     short = calibrate(steep, m, t, max_iter=12)
     assert short.theta[0] == pytest.approx(0.30157, abs=1e-4) and short.chi2 > 600
+
+
+def _bump_predict(configs, seeds):
+    # angle = 40 - 20 (mu - 0.55)^2 + 0.5 deg of seed scatter: the response turns over at
+    # 0.55, so from 0.4 the differences to 0.5 and 0.6 (+0.4 deg) are lost in the scatter
+    # and the step is widened to 0.8, whose secant (-0.8 deg over 0.4) points downhill
+    out = []
+    for c in configs:
+        mu = c["friction"]
+        row = []
+        for s in seeds:
+            rng = np.random.default_rng([int(s), int(round(mu * 1e6))])
+            row.append(40 - 20 * (mu - 0.55) ** 2 + 0.5 * rng.standard_normal())
+        out.append(row)
+    return np.array(out)
+
+
+def test_a_fit_whose_every_trial_fails_moves_to_a_better_point_it_already_ran():
+    # measured 40 deg everywhere (the truth 0.55); start 0.4. Every Gauss-Newton and
+    # coordinate trial goes below 0.4 and up in chi-square; before this fallback the fit
+    # stopped at its start (chi2 16.3, "expects 16.3 less"). The finite-difference point
+    # at 0.6 was run on the way and lies far lower
+    t = MeasurementTable.from_frame(pd.DataFrame({"sand": list("AAABBB"),
+                                                  "repose_deg": [40.0] * 6}))
+    m = ModelFile.from_dict({"seeds": [1, 2], "calibrate": [
+        {"name": "friction", "start": 0.4, "step": 0.1, "lower": 0.05, "upper": 1.5}]})
+    cal = calibrate(_bump_predict, m, t, max_iter=6)
+    assert cal.chi2_path[0] == pytest.approx(16.34, abs=0.01)
+    assert cal.theta[0] == pytest.approx(0.6)
+    assert cal.chi2 < 1.0
+    assert any("moved to the finite-difference point friction=0.6" in w
+               for w in cal.warnings)
