@@ -245,6 +245,10 @@ class Diagnosis:
     follows: dict | None
     message: str
     association: tuple = field(default=())
+    #: with "unexplained": per-level candidates whose levels are the column the residual
+    #: follows (their straight-line signature missed a response far from linear): the
+    #: ones to add and re-fit to see
+    suggested: tuple = field(default=())
 
     def table(self) -> pd.DataFrame:
         return pd.DataFrame([c.as_row() for c in self.ranking])
@@ -279,7 +283,7 @@ class Diagnosis:
     def to_dict(self) -> dict:
         return {"verdict": self.verdict, "best": self.best, "message": self.message,
                 "chi2": self.chi2, "dof": self.dof, "p_value": self.p_value,
-                "follows": self.follows,
+                "follows": self.follows, "suggested": list(self.suggested),
                 "ranking": [c.as_row() for c in self.ranking],
                 "confusable": [{"a": c.a, "b": c.b, "cosine": c.cosine,
                                 "separate_by": list(c.separate_by), "advice": c.advice()}
@@ -574,6 +578,7 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
     unshown = strong and not best.significant
     strong = strong and not overfit and not unshown
     follows = None
+    suggested: list = []
 
     def left_after(c):
         # the residual (noise units, projected) that candidate c leaves at its strength
@@ -651,9 +656,34 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
                        and not overfit else "") + ")")
         if follows:
             msg += "; " + _follows_text(follows, "it still follows")
+            suggested = _acting_along(results, follows, covariates)
+            for c in suggested:
+                msg += (f"; {c.name} acts per {follows['covariate']}, which the residual "
+                        f"follows, though its straight-line signature explains "
+                        f"{100 * max(c.explained, 0.0):.0f} % (a response far from linear "
+                        f"there): add it and re-fit to see whether it does")
     return Diagnosis(verdict=verdict, best=name, ranking=tuple(results),
                      confusions=tuple(confusions), chi2=chi2_0, dof=dof0, p_value=p0,
-                     follows=follows, message=msg, association=tuple(assoc_base))
+                     follows=follows, message=msg, association=tuple(assoc_base),
+                     suggested=tuple(c.name for c in suggested))
+
+
+def _acting_along(results, follows, covariates) -> list:
+    """Plausible per-level candidates whose levels are the labels of the column the
+    residual follows significantly.
+
+    Why: a per-plate friction that makes a bed slip moves its rows' angles far from
+    linearly, so its probe's straight line can explain little of what it would explain
+    re-fitted (seed 9 R5 of the randomized drum benchmark: a slippery plate, 18 sd; the
+    linear fit explained 16 %, the residual followed base_material at p = 1e-10)."""
+    if not follows or follows["p_value"] >= P_FOLLOWS or covariates is None:
+        return []
+    col = follows["covariate"]
+    if col not in covariates.columns:
+        return []
+    labels = {str(v) for v in covariates[col].unique()}
+    return [c for c in results if c.plausible and c.levels != (None,)
+            and {str(lv) for lv in c.levels} == labels]
 
 
 def _unshown_text(levels: int, p_act: float) -> str:

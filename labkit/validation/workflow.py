@@ -221,7 +221,9 @@ def effect_loop(refit: Callable[[tuple, dict, dict], Validation], first: Validat
     max_effects : int
         Most effects added.
 
-    The loop stops when a diagnosis names no effect (its verdict says why), names one
+    An "unexplained" diagnosis that suggests a per-level candidate acting along the column
+    the residual follows (:attr:`Diagnosis.suggested`) has that candidate tried. The loop
+    stops when a diagnosis names (or suggests) no effect (its verdict says why), names one
     already added, when ``max_effects`` are in, or when an added effect did not lower the
     chi-square (the step is kept in ``steps`` so the report shows it).
     """
@@ -233,23 +235,30 @@ def effect_loop(refit: Callable[[tuple, dict, dict], Validation], first: Validat
     last = first
     while True:
         d = last.diagnosis
-        if d is None or d.best is None:
+        name, how = (d.best, "names") if d is not None else (None, "")
+        if d is not None and name is None:
+            # "unexplained", yet a per-level candidate acts along the column the residual
+            # follows: its straight line may have missed it, and a re-fit tells (the
+            # chi-square test below keeps it only if it helps)
+            name = next((s for s in d.suggested if s not in effects), None)
+            how = "suggests"
+        if name is None:
             verdict = d.verdict if d is not None else "no diagnosis"
             stopped = f"the diagnosis names no effect to add ({verdict})"
             break
-        if d.best in effects:
-            stopped = f"the diagnosis names {d.best} again, already added"
+        if name in effects:
+            stopped = f"the diagnosis names {name} again, already added"
             break
         if len(effects) >= max_effects:
-            stopped = (f"the diagnosis names {d.best}; the loop adds at most {max_effects} "
+            stopped = (f"the diagnosis {how} {name}; the loop adds at most {max_effects} "
                        "effect(s)")
             break
-        effects.append(d.best)
-        starts[d.best] = d.strengths()[d.best]
+        effects.append(name)
+        starts[name] = d.strengths()[name]
         res = refit(tuple(effects), dict(starts), last.calibration.warm_start_values())
         steps.append(res)
         if not res.calibration.chi2 < last.calibration.chi2:
-            stopped = (f"adding {d.best} did not lower the chi-square "
+            stopped = (f"adding {name} did not lower the chi-square "
                        f"({last.calibration.chi2:.1f} -> {res.calibration.chi2:.1f})")
             break
         last = res

@@ -341,3 +341,29 @@ def test_a_re_fit_starts_an_extrapolated_level_where_a_run_supports_it():
     d2 = diagnose(s @ np.array([0.4, -3.0]), np.full(N, 0.5), np.zeros((N, 0)),
                   [sig("base", s)])
     assert d2.strengths()["base"] == {"0": pytest.approx(0.4), "1": pytest.approx(0.0)}
+
+
+def test_unexplained_names_a_per_level_candidate_acting_along_the_column_it_follows():
+    # plates a / b alternate; the residual is +1 deg on every a row and -1 on every b row,
+    # but the candidate's (linear) signature moves only the first row of each plate, as a
+    # slipping bed's would at a probe too small: it explains 2 of 8 rows, chi2 32 -> 24,
+    # delta-BIC -8 + 2 ln 8 = -3.8 (not strong): "unexplained". The residual follows the
+    # plates exactly (ANOVA), and the candidate's levels are the plates: it is suggested
+    lab = np.array(list("abababab"))
+    m = np.zeros((N, 2))
+    m[0, 0] = m[1, 1] = 1.0
+    plates = Signature("plates", "p.plates", 0.0, 1.0, ("a", "b"), m, np.zeros_like(m))
+    r = np.where(lab == "a", 1.0, -1.0)
+    cov = pd.DataFrame({"base_material": lab, "humidity": [30.0, 50, 40, 60, 35, 55, 45, 20]})
+    d = diagnose(r, np.full(N, 0.5), ONE[:, None], [plates], cov)
+    top = d.ranking[0]
+    assert top.explained == pytest.approx(0.25, abs=1e-9)
+    assert top.delta_bic == pytest.approx(-8 + 2 * math.log(8), rel=1e-9)
+    assert d.verdict == "unexplained" and d.follows["covariate"] == "base_material"
+    assert d.suggested == ("plates",)
+    assert "plates acts per base_material, which the residual follows, though its " \
+        "straight-line signature explains 25 %" in d.message
+    # a residual along humidity instead suggests nothing
+    d = diagnose(0.1 * (cov["humidity"].to_numpy() - 42), np.full(N, 0.5), ONE[:, None],
+                 [plates], cov)
+    assert d.verdict == "unexplained" and d.suggested == ()

@@ -226,3 +226,43 @@ def test_effect_loop_respects_max_effects_and_nothing_to_add():
     table, model, res = run_case(truth())
     loop = effect_loop(_refit(model, table), res, max_effects=2)
     assert loop.steps == () and "(no effect needed)" in loop.stopped
+
+
+def test_effect_loop_tries_the_candidate_an_unexplained_diagnosis_suggests():
+    from types import SimpleNamespace
+
+    import pandas as pd
+
+    from labkit.validation import effect_loop
+    from labkit.validation.diagnose import Signature, diagnose
+
+    # the suggestion of tests/labkit/validation/test_diagnose_linear.py (a plate effect
+    # whose straight line explains 25 %): "unexplained", plates suggested
+    lab = np.array(list("abababab"))
+    m = np.zeros((8, 2))
+    m[0, 0] = m[1, 1] = 1.0
+    plates = Signature("plates", "p.plates", 0.0, 1.0, ("a", "b"), m, np.zeros_like(m))
+    d = diagnose(np.where(lab == "a", 1.0, -1.0), np.full(8, 0.5), np.ones((8, 1)),
+                 [plates], pd.DataFrame({"base_material": lab}))
+    assert d.verdict == "unexplained" and d.suggested == ("plates",)
+    none = SimpleNamespace(verdict="no effect needed", best=None, suggested=())
+
+    def step(chi2, diagnosis):
+        cal = SimpleNamespace(chi2=chi2, warm_start_values=lambda: {"friction": 0.5})
+        return SimpleNamespace(calibration=cal, diagnosis=diagnosis)
+
+    calls = []
+
+    def refit(chi2):
+        def f(effects, starts, warm):
+            calls.append((effects, starts))
+            return step(chi2, none)
+        return f
+
+    loop = effect_loop(refit(6.0), step(32.0, d), max_effects=2)
+    assert loop.effects == ("plates",) and calls[0][0] == ("plates",)
+    assert set(calls[0][1]["plates"]) == {"a", "b"}
+    assert loop.stopped == "the diagnosis names no effect to add (no effect needed)"
+    # a suggestion that does not lower the chi-square is not kept as a gain
+    loop = effect_loop(refit(40.0), step(32.0, d), max_effects=2)
+    assert loop.stopped == "adding plates did not lower the chi-square (32.0 -> 40.0)"
