@@ -111,6 +111,19 @@ MERGE_RMS_FACTOR = 7.0
 #: textured grains 0.278 instead of 0.157, seed set 2). A narrow margin: the coins' smooth
 #: rims and rough grains' systematic departures overlap in RMS (0.015-0.031 r_inscribed).
 MERGE_RMS_FLOOR = 0.02
+#: Neighbouring corners at most this far apart along the outline (fraction of r_in) are
+#: tried for a merge, across the gap, where the RMS distance is within the roughness's
+#: bound alone (:data:`MERGE_RMS_FACTOR`, not the floor): a rough rim's bump can stop two
+#: arcs a few points short of each other, and a stadium's rough end read as arcs of 66, 16
+#: and 42 px for a 69 px end (R 0.70 for 1.00). Measured (benchmarks/shape_real_photos.py
+#: conditions, 4 photos of 6 grains a set, 2026-12-24): rough rims 1 px RMS mean abs(R
+#: error) on sets 2900 / 6100 / 7300 0.0343 / 0.0384 / 0.0639 -> 0.0343 / 0.0384 / 0.0519,
+#: on six sets drawn for the check (41000-99900) 0.0616 -> 0.0568 and on four drawn after
+#: the change was frozen (123400-159300) 0.0404 -> 0.0405; 2 px RMS (2900 / 6100 / 7300)
+#: 0.1157 -> 0.1158; clean and textured grains unchanged; skimage's coins at 3x 0.852 ->
+#: 0.858. With the floor also across a gap, a textured grain of R 0.78 merged into one
+#: circle (set 123400).
+MERGE_GAP = 0.1
 #: Orders 2 to this of the outline's distance from one circle are tested before the whole
 #: outline is taken as that circle (:func:`_one_circle`) ...
 POLYGON_ORDERS = 10
@@ -633,7 +646,7 @@ def _merge_adjacent(xy, corners, w, r_in, floor, whole):
             if a is b:
                 break
             gap = (b.start - a.stop) % n
-            if gap > 2 or a.excluded != b.excluded:
+            if gap > max(2, MERGE_GAP * r_in / whole.ds) or a.excluded != b.excluded:
                 continue
             lo = a.start
             hi = a.start + ((b.stop - a.start) % n)
@@ -646,7 +659,10 @@ def _merge_adjacent(xy, corners, w, r_in, floor, whole):
             if rms_tol is None:
                 rms_tol = max(MERGE_RMS_FACTOR * whole.roughness, MERGE_RMS_FLOOR * r_in,
                               floor)
-            if rms > rms_tol:
+            # across a gap the arcs were parted by something on the rim, so the rim's own
+            # roughness bounds the merge (the floor is for a smooth rim's departure over a
+            # side, which parts no arcs)
+            if rms > (rms_tol if gap <= 2 else max(MERGE_RMS_FACTOR * whole.roughness, floor)):
                 continue
             # the merged arc is a new corner: the same limits as a grown one
             if c.r > CORNER_MAX_RADIUS * r_in or not _inside(xy, (lo + hi) // 2, c):

@@ -65,3 +65,18 @@ def test_outline_roughness_is_the_rms_about_short_circles():
     ds = 2 * np.pi * 50 / t.size
     # white radial noise of 0.3 px: a circle fitted over +-0.2 r leaves about that RMS
     assert outline_roughness(xy, ds, 50.0) == pytest.approx(0.3, rel=0.1)
+
+
+def test_arcs_a_bump_parted_by_a_few_points_are_one_corner():
+    from labkit.shape.synth import random_photo
+
+    # benchmarks/shape_real_photos.py's rough-rim photo 7403: the stadium's rough end grew
+    # as arcs of 66, 16 and 42 px (9 points between the last two) for a 69 px end, so R
+    # read 0.70 for 1.00; merged across the gap (corners.MERGE_GAP) it reads 0.98
+    p = random_photo(7403, inscribed_px=70.0, shape=(1000, 1400), dark_on_light=False,
+                     rim_roughness=1.0)
+    t = next(t for t in p.truth if t["kind"] == "stadium")
+    res = measure_image(p.image, 10.0)
+    g = min(res.grains, key=lambda g: np.hypot(g.centroid_x_px - t["x_px"],
+                                               g.centroid_y_px - t["y_px"]))
+    assert g.roundness > 0.95
