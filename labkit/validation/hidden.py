@@ -67,6 +67,9 @@ class HiddenResult:
     strength_se: object = None
     truth_value: object = None
     follows: str | None = None
+    #: per-level candidates an "unexplained" diagnosis suggests trying
+    #: (:attr:`labkit.validation.diagnose.Diagnosis.suggested`)
+    suggested: tuple = ()
     noise_floor_deg: float | None = None
     model_sd_deg: float | None = None
     after_notes: tuple = ()
@@ -143,7 +146,8 @@ def run_hidden(predict, model: ModelFile, design: pd.DataFrame, case: HiddenCase
     out = dict(case=case.name, hidden=case.hidden, verdict=d.verdict, best=d.best,
                ranking=ranking, confusable_with_first=conf, message=d.message,
                noise_deg=noise_deg, rmse_before=rmse0, model_sd_deg=model_sd,
-               follows=d.follows["covariate"] if d.follows else None)
+               follows=d.follows["covariate"] if d.follows else None,
+               suggested=tuple(d.suggested))
     if case.hidden is None:
         if d.verdict != "no effect needed":
             failures.append(f"expected 'no effect needed', got {d.verdict!r}")

@@ -199,6 +199,11 @@ def run_randomized(predict, world: World, n_cases: int, *, seed: int = 0,
                # user reading only the verdict would add
                "right_named": truth is not None and named is not None and
                (named == truth or truth in res.confusable_with_first),
+               # an "unexplained" verdict that suggests the truth: what the study's effect
+               # loop (workflow.effect_loop) tries next
+               "suggested": ",".join(res.suggested),
+               "right_suggested": truth is not None and named is None and
+               truth in res.suggested,
                "strength_fitted": _fmt(fitted), "truth_value": _fmt(case.truth_value),
                "strength_ok": strength_ok, "truth_in_95ci": covered,
                "rmse_before": res.rmse_before,
@@ -244,6 +249,9 @@ def summarize(results: pd.DataFrame, *, noise_deg: float = 0.5) -> dict:
     strength = float(sok.astype(bool).mean()) if len(sok) else math.nan
     named = float(big["right_named"].mean()) if len(big) and "right_named" in big else \
         math.nan
+    # named by the verdict, or suggested by an "unexplained" one: what the study's loop adds
+    sugg = float((big["right_named"] | big["right_suggested"]).mean()) \
+        if len(big) and "right_suggested" in big else math.nan
     cov = big["truth_in_95ci"].dropna()
     coverage = float(cov.astype(bool).mean()) if len(cov) else math.nan
     ratio = results["rmse_after_over_noise"].dropna().astype(float)
@@ -253,6 +261,7 @@ def summarize(results: pd.DataFrame, *, noise_deg: float = 0.5) -> dict:
         "cases": n, "single_effect_cases": len(single), "cases_effect_ge_2sd": len(big),
         "wrong_strong_rate": wrong,
         "right_first_rate": right, "right_named_rate": named,
+        "right_named_or_suggested_rate": sugg,
         "strength_within_30pct_rate": strength,
         "truth_in_95ci_rate": coverage,
         "rmse_after_over_noise_median": float(ratio.median()) if len(ratio) else math.nan,

@@ -41,6 +41,12 @@ def test_randomized_slice_meets_the_targets_on_the_toy():
     # no hidden effect: "no effect needed" every time
     assert s["no_effect_said_none"] == pytest.approx(1.0)
     assert s["rmse_after_over_noise_median"] <= 1.5
+    # an "unexplained" verdict's suggestion names the truth (seed 7: case 4, base-plate
+    # friction 1.93 sd, suggested; over 1,200 cases of seeds 1-4, 11, 12, 25 of 25 did)
+    sugg = res[res["suggested"].fillna("") != ""]
+    assert len(sugg) >= 1
+    assert sugg["right_suggested"].all()
+    assert s["right_named_or_suggested_rate"] >= s["right_named_rate"]
 
 
 
