@@ -105,6 +105,11 @@ EXPLAINED_ENOUGH = 0.75
 EXPLAINED_PART = 0.5
 #: p-value below which the residual is said to follow a recorded condition.
 P_FOLLOWS = 0.05
+#: An "unexplained" verdict says the calibration is not at its minimum when its calibrated
+#: parameters' linearisation would leave less than this share of its chi-square (and a
+#: residual consistent with the noise): the candidates' ranking then rests on that
+#: linearisation alone.
+UNREACHED_SHARE = 0.1
 #: Identifiability below which a candidate is reported as invisible to these tests.
 IDENTIFIABLE_MIN = 0.15
 #: A level's strength further from "off" than this many offsets of the point its column
@@ -654,6 +659,19 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
                     + (": it fits only the rows it was fitted on" if overfit else "")
                     + (": " + _unshown_text(len(best.levels), best.p_act) if unshown
                        and not overfit else "") + ")")
+        rp2 = float(r_perp @ r_perp)
+        if p > 0 and rp2 < UNREACHED_SHARE * chi2_0 and \
+                stats.chi2.sf(rp2, dof0) >= P_CONSISTENT:
+            # the calibrated parameters' own linearisation claims nearly all of what the
+            # calibration left: the calibration is not at its minimum (a response gone
+            # flat or a bound: seed 9 R13 of the randomized drum benchmark, friction on
+            # 1.5, chi2 666 of which the linearisation "absorbs" 662), and the candidates,
+            # measured against what that linearisation leaves, cannot be ranked
+            msg += (f"; but the calibrated parameters' own sensitivities would absorb "
+                    f"{chi2_0 - rp2:.1f} of that chi2, which the calibration did not reach "
+                    f"(a response gone flat, or a parameter on its bound): the candidates "
+                    f"are measured against that linear estimate, so their ranking is not "
+                    f"evidence here; re-fit with each candidate added (--with) and compare")
         if follows:
             msg += "; " + _follows_text(follows, "it still follows")
             suggested = _acting_along(results, follows, covariates)

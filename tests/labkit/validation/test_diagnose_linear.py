@@ -367,3 +367,21 @@ def test_unexplained_names_a_per_level_candidate_acting_along_the_column_it_foll
     d = diagnose(0.1 * (cov["humidity"].to_numpy() - 42), np.full(N, 0.5), ONE[:, None],
                  [plates], cov)
     assert d.verdict == "unexplained" and d.suggested == ()
+
+
+def test_unexplained_says_when_the_calibration_left_what_its_own_sensitivity_absorbs():
+    # a calibration stopped short (seed 9 R13 of the randomized drum benchmark: friction on
+    # its bound): every row 5 deg off along the calibrated parameter's own column, plus a
+    # small wobble. chi2_0 = sum ((5 + w) / 0.5)^2 = 800 + 4 sum w^2 = 800.72 (sum w = 0);
+    # projected off ONE, 4 sum w^2 = 0.72 is left: 0.09 % of chi2_0, within the noise
+    w = 0.15 * np.array([1, -1, 1, -1, 1, -1, 1, -1])
+    d = diagnose(5.0 + w, np.full(N, 0.5), ONE[:, None], [sig("tilt", X)])
+    assert d.chi2 == pytest.approx(800.72, rel=1e-12)
+    assert d.verdict == "unexplained"
+    assert "would absorb 800.0 of that chi2" in d.message
+    assert "ranking is not evidence here" in d.message
+    # the same 5 deg along a column the parameter does not have (a tilt it cannot absorb)
+    # is what the candidates are for: no such warning
+    d2 = diagnose(5.0 * (X - X.mean()) / 2.29 + w, np.full(N, 0.5), ONE[:, None], [])
+    assert d2.verdict == "unexplained"
+    assert "would absorb" not in d2.message
