@@ -504,7 +504,12 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
         rp2 = float(r_perp @ r_perp)
         explained = 1.0 - chi2_c / rp2 if rp2 > 0 else 0.0
         kk = int(used.sum())
-        dbic = chi2_c - chi2_0 + kk * math.log(n)
+        # against what the calibrated parameters' own linearisation leaves (rp2), not the
+        # calibration's chi2: where the calibration stopped short of its linear minimum,
+        # the part it did not reach would otherwise be credited to every candidate alike
+        # (the sample study's base step: chi2 7158, rp2 76, delta-BIC -7131 for cohesion
+        # and -7112 for the next two)
+        dbic = chi2_c - rp2 + kk * math.log(n)
         # the fitted contribution A beta carries the signature's seed noise (beta x se):
         # the residual it leaves is tested against that and the rows' uncertainty
         se_sig = np.asarray(s.se, float).reshape(n, -1)

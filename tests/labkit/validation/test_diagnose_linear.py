@@ -385,3 +385,15 @@ def test_unexplained_says_when_the_calibration_left_what_its_own_sensitivity_abs
     d2 = diagnose(5.0 * (X - X.mean()) / 2.29 + w, np.full(N, 0.5), ONE[:, None], [])
     assert d2.verdict == "unexplained"
     assert "would absorb" not in d2.message
+
+
+def test_delta_bic_does_not_credit_a_candidate_with_what_the_calibration_did_not_reach():
+    # the residual of the test above: 800 of its 800.72 chi-square lie along the calibrated
+    # parameter's own column. A tilt fitted on the 0.72 left is scored against those 0.72
+    # (its chi2 after, minus 0.72, plus ln 8 for its one parameter), not against 800.72,
+    # which would have given it delta-BIC -798.0 (strong evidence for nothing)
+    w = 0.15 * np.array([1, -1, 1, -1, 1, -1, 1, -1])
+    d = diagnose(5.0 + w, np.full(N, 0.5), ONE[:, None], [sig("tilt", X)])
+    top = d.ranking[0]
+    assert top.delta_bic == pytest.approx(top.chi2_after - 0.72 + math.log(8), abs=1e-9)
+    assert top.delta_bic > -6 and d.verdict == "unexplained"
