@@ -134,6 +134,11 @@ POLYGON_ORDERS = 10
 #: 21-30 grains a shape): discs 2-8 medians, rounded hexagons of R 0.65 29-75, R 0.8
 #: 5-59 (16 of 24 above 10), R 0.9 2-18, rounded octagons of R 0.7 4-44.
 POLYGON_POWER = 10.0
+#: ... except an order 2 alone of amplitude at most this fraction of r_in: a slight
+#: ellipse (b / a >= 0.98, so R >= 0.98), which one circle reads within 0.02. A rough
+#: disc's rim can carry such an order 2 by chance (set 195200 of the issue-17 benchmark,
+#: photo 0: 0.49 px at 69 px, 31 medians), and was read as two corners, R 0.86 for 1.
+ELLIPSE_AMPLITUDE = 0.01
 #: Times the departure is halved and the corners sought again where the outline is a
 #: shape at order k >= 3 (:func:`_polygon_order`) but fewer than k corners were found: a
 #: rim made wavy by texture, or a small grain's pixel noise, widens the tolerance until an
@@ -495,6 +500,21 @@ class _WholeOutline:
     def polygon(self):
         return _polygon_order(self.xy, self.fit[2], amplitude=True)
 
+    @cached_property
+    def slight_ellipse(self):
+        """Whether the outline's only shape about its circle is an order 2 of amplitude at
+        most :data:`ELLIPSE_AMPLITUDE` r_in, with every order 3 to :data:`POLYGON_ORDERS` at
+        most half that: an ellipse of b / a >= 1 - 2 ELLIPSE_AMPLITUDE, whose
+        R is that close to 1, not a polygon."""
+        k, amp = self.polygon
+        if k != 2 or amp > ELLIPSE_AMPLITUDE * self.r_in:
+            return False
+        c = self.fit[2]
+        d = np.hypot(self.xy[:, 0] - c.x, self.xy[:, 1] - c.y) - c.r
+        p = np.abs(np.fft.rfft(d - d.mean())) ** 2
+        amp_k = 2.0 * np.sqrt(p[3:POLYGON_ORDERS + 1]) / len(d)
+        return bool(np.all(amp_k <= 0.5 * ELLIPSE_AMPLITUDE * self.r_in))
+
 
 def _one_circle(corners, r_in, floor, whole):
     """The corners, or one circle for the whole outline where it is a rough disc.
@@ -522,7 +542,7 @@ def _one_circle(corners, r_in, floor, whole):
     tol = max(k.tol for k in corners)
     if (res <= MERGE_TOLERANCE * tol and c.r <= CORNER_MAX_RADIUS * r_in
             and rms <= max(MERGE_RMS_FACTOR * whole.roughness, floor)
-            and not whole.polygon[0]):
+            and (not whole.polygon[0] or whole.slight_ellipse)):
         return [Corner(c.x, c.y, min(c.r, r_in), 0, n - 1, False, c.r, tol)]
     return corners
 

@@ -80,3 +80,22 @@ def test_arcs_a_bump_parted_by_a_few_points_are_one_corner():
     g = min(res.grains, key=lambda g: np.hypot(g.centroid_x_px - t["x_px"],
                                                g.centroid_y_px - t["y_px"]))
     assert g.roundness > 0.95
+
+
+def test_a_rough_disc_with_a_chance_order_2_is_still_one_circle():
+    from labkit.shape.corners import ELLIPSE_AMPLITUDE
+    from labkit.shape.synth import random_photo
+
+    # benchmarks/shape_real_photos.py's rough-rim photo 195200 (drawn after the code was
+    # frozen, session 24): its disc's rim carries an order 2 of 0.49 px at r_in 69 px
+    # (31 median powers, a shape by POLYGON_POWER), so it was no rough disc and read two
+    # corners, R 0.863 for 1.00. An ellipse of that amplitude has b / a = 1 - 2 * 0.49 / 69
+    # = 0.986, so one circle (R 1) is within 0.02 of it
+    assert 0.49 / 69 < ELLIPSE_AMPLITUDE
+    p = random_photo(195200, inscribed_px=70.0, shape=(1000, 1400), dark_on_light=True,
+                     rim_roughness=1.0)
+    t = next(t for t in p.truth if t["kind"] == "disc")
+    res = measure_image(p.image, 10.0)
+    g = min(res.grains, key=lambda g: np.hypot(g.centroid_x_px - t["x_px"],
+                                               g.centroid_y_px - t["y_px"]))
+    assert g.roundness > 0.95
