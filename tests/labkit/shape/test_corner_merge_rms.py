@@ -68,23 +68,14 @@ def test_outline_roughness_is_the_rms_about_short_circles():
 
 
 def test_arcs_a_bump_parted_by_a_few_points_are_one_corner():
-    from labkit.shape.synth import random_photo
-
     # benchmarks/shape_real_photos.py's rough-rim photo 7403: the stadium's rough end grew
     # as arcs of 66, 16 and 42 px (9 points between the last two) for a 69 px end, so R
     # read 0.70 for 1.00; merged across the gap (corners.MERGE_GAP) it reads 0.98
-    p = random_photo(7403, inscribed_px=70.0, shape=(1000, 1400), dark_on_light=False,
-                     rim_roughness=1.0)
-    t = next(t for t in p.truth if t["kind"] == "stadium")
-    res = measure_image(p.image, 10.0)
-    g = min(res.grains, key=lambda g: np.hypot(g.centroid_x_px - t["x_px"],
-                                               g.centroid_y_px - t["y_px"]))
-    assert g.roundness > 0.95
+    assert _rough_photo_grain(7403, False, "stadium").roundness > 0.95
 
 
 def test_a_rough_disc_with_a_chance_order_2_is_still_one_circle():
     from labkit.shape.corners import ELLIPSE_AMPLITUDE
-    from labkit.shape.synth import random_photo
 
     # benchmarks/shape_real_photos.py's rough-rim photo 195200 (drawn after the code was
     # frozen, session 24): its disc's rim carries an order 2 of 0.49 px at r_in 69 px
@@ -92,10 +83,17 @@ def test_a_rough_disc_with_a_chance_order_2_is_still_one_circle():
     # corners, R 0.863 for 1.00. An ellipse of that amplitude has b / a = 1 - 2 * 0.49 / 69
     # = 0.986, so one circle (R 1) is within 0.02 of it
     assert 0.49 / 69 < ELLIPSE_AMPLITUDE
-    p = random_photo(195200, inscribed_px=70.0, shape=(1000, 1400), dark_on_light=True,
+    assert _rough_photo_grain(195200, True, "disc").roundness > 0.95
+
+
+def _rough_photo_grain(seed, dark_on_light, kind):
+    """The measured grain nearest the first truth grain of ``kind`` on the benchmark's
+    rough-rim photo ``seed`` (1 px RMS at 70 px inscribed radius)."""
+    from labkit.shape.synth import random_photo
+
+    p = random_photo(seed, inscribed_px=70.0, shape=(1000, 1400), dark_on_light=dark_on_light,
                      rim_roughness=1.0)
-    t = next(t for t in p.truth if t["kind"] == "disc")
+    t = next(t for t in p.truth if t["kind"] == kind)
     res = measure_image(p.image, 10.0)
-    g = min(res.grains, key=lambda g: np.hypot(g.centroid_x_px - t["x_px"],
-                                               g.centroid_y_px - t["y_px"]))
-    assert g.roundness > 0.95
+    return min(res.grains, key=lambda g: np.hypot(g.centroid_x_px - t["x_px"],
+                                                  g.centroid_y_px - t["y_px"]))
