@@ -509,11 +509,13 @@ class _WholeOutline:
         k, amp = self.polygon
         if k != 2 or amp > ELLIPSE_AMPLITUDE * self.r_in:
             return False
-        c = self.fit[2]
-        d = np.hypot(self.xy[:, 0] - c.x, self.xy[:, 1] - c.y) - c.r
-        p = np.abs(np.fft.rfft(d - d.mean())) ** 2
-        amp_k = 2.0 * np.sqrt(p[3:POLYGON_ORDERS + 1]) / len(d)
-        return bool(np.all(amp_k <= 0.5 * ELLIPSE_AMPLITUDE * self.r_in))
+        higher = _harmonic_amplitudes(self.xy, self.fit[2])[3:POLYGON_ORDERS + 1]
+        return bool(np.all(higher <= 0.5 * ELLIPSE_AMPLITUDE * self.r_in))
+
+    def rms_bound(self, floor):
+        """The largest RMS distance from one circle that the outline's roughness allows
+        a merge (:data:`MERGE_RMS_FACTOR` roughnesses, at least ``floor``)."""
+        return max(MERGE_RMS_FACTOR * self.roughness, floor)
 
 
 def _one_circle(corners, r_in, floor, whole):
@@ -541,7 +543,7 @@ def _one_circle(corners, r_in, floor, whole):
     res, rms, c = whole.fit
     tol = max(k.tol for k in corners)
     if (res <= MERGE_TOLERANCE * tol and c.r <= CORNER_MAX_RADIUS * r_in
-            and rms <= max(MERGE_RMS_FACTOR * whole.roughness, floor)
+            and rms <= whole.rms_bound(floor)
             and (not whole.polygon[0] or whole.slight_ellipse)):
         return [Corner(c.x, c.y, min(c.r, r_in), 0, n - 1, False, c.r, tol)]
     return corners
@@ -556,16 +558,22 @@ def _polygon_order(xy, c, amplitude=False):
     :data:`POLYGON_POWER` times the median power of those orders: the signature of a
     rounded polygon or an ellipse, which roughness spreads over every order.
     """
-    d = np.hypot(xy[:, 0] - c.x, xy[:, 1] - c.y) - c.r
-    p = np.abs(np.fft.rfft(d - d.mean())) ** 2
-    hi = min(POLYGON_ORDERS, len(p) - 1)
+    a = _harmonic_amplitudes(xy, c)
+    hi = min(POLYGON_ORDERS, len(a) - 1)
     k, amp = 0, 0.0
     if hi >= POLYGON_ORDERS:
-        band = p[2:hi + 1]
+        band = a[2:hi + 1] ** 2
         j = int(np.argmax(band))
         if band[j] > POLYGON_POWER * float(np.median(band)):
-            k, amp = j + 2, 2.0 * float(np.sqrt(band[j])) / len(d)
+            k, amp = j + 2, float(a[j + 2])
     return (k, amp) if amplitude else k
+
+
+def _harmonic_amplitudes(xy, c):
+    """Amplitude of each order of the outline's distance from the circle ``c`` along its
+    equally spaced points (index = order; the outline's units)."""
+    d = np.hypot(xy[:, 0] - c.x, xy[:, 1] - c.y) - c.r
+    return 2.0 * np.abs(np.fft.rfft(d - d.mean())) / len(d)
 
 
 def _turn(xy, lo, hi, a0, a1, b0, b1):
@@ -657,7 +665,6 @@ def _merge_adjacent(xy, corners, w, r_in, floor, whole):
     :data:`MERGE_RMS_FACTOR` roughnesses or :data:`MERGE_RMS_FLOOR` r_in), when that circle
     is still a corner (at most :data:`CORNER_MAX_RADIUS` r_in, on the inner side)."""
     n = len(xy)
-    rms_tol = None
     changed = True
     while changed and len(corners) > 1:
         changed = False
@@ -676,13 +683,11 @@ def _merge_adjacent(xy, corners, w, r_in, floor, whole):
             tol = max(a.tol, b.tol)
             if res > MERGE_TOLERANCE * tol:
                 continue
-            if rms_tol is None:
-                rms_tol = max(MERGE_RMS_FACTOR * whole.roughness, MERGE_RMS_FLOOR * r_in,
-                              floor)
             # across a gap the arcs were parted by something on the rim, so the rim's own
             # roughness bounds the merge (the floor is for a smooth rim's departure over a
             # side, which parts no arcs)
-            if rms > (rms_tol if gap <= 2 else max(MERGE_RMS_FACTOR * whole.roughness, floor)):
+            bound = whole.rms_bound(floor)
+            if rms > (max(bound, MERGE_RMS_FLOOR * r_in) if gap <= 2 else bound):
                 continue
             # the merged arc is a new corner: the same limits as a grown one
             if c.r > CORNER_MAX_RADIUS * r_in or not _inside(xy, (lo + hi) // 2, c):

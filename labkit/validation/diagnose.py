@@ -452,6 +452,8 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
 
     rw = r / sig
     r_perp = proj(rw)
+    # what the calibrated parameters' own linear re-fit would leave
+    rp2 = float(r_perp @ r_perp)
     chi2_0 = float(rw @ rw)
     dof0 = max(n - p, 1)
     p0 = float(stats.chi2.sf(chi2_0, dof0))
@@ -501,7 +503,6 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
             dof_c = n - p
         se = np.sqrt(np.clip(np.diag(cov), 0, None))
         tq = float(stats.t.ppf(0.975, max(dof_c, 1)))
-        rp2 = float(r_perp @ r_perp)
         explained = 1.0 - chi2_c / rp2 if rp2 > 0 else 0.0
         kk = int(used.sum())
         # against what the calibrated parameters' own linearisation leaves (rp2), not the
@@ -664,7 +665,6 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
                     + (": it fits only the rows it was fitted on" if overfit else "")
                     + (": " + _unshown_text(len(best.levels), best.p_act) if unshown
                        and not overfit else "") + ")")
-        rp2 = float(r_perp @ r_perp)
         if p > 0 and rp2 < UNREACHED_SHARE * chi2_0 and \
                 stats.chi2.sf(rp2, dof0) >= P_CONSISTENT:
             # the calibrated parameters' own linearisation claims nearly all of what the

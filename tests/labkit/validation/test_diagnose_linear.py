@@ -369,20 +369,29 @@ def test_unexplained_names_a_per_level_candidate_acting_along_the_column_it_foll
     assert d.verdict == "unexplained" and d.suggested == ()
 
 
+#: a small alternating wobble (sum 0, sum of squares 0.18)
+WOBBLE = 0.15 * np.array([1, -1, 1, -1, 1, -1, 1, -1])
+
+
+def _stopped_short():
+    """Every row 5 deg off along the calibrated parameter's own column, plus the wobble;
+    one candidate, a tilt."""
+    return diagnose(5.0 + WOBBLE, np.full(N, 0.5), ONE[:, None], [sig("tilt", X)])
+
+
 def test_unexplained_says_when_the_calibration_left_what_its_own_sensitivity_absorbs():
     # a calibration stopped short (seed 9 R13 of the randomized drum benchmark: friction on
     # its bound): every row 5 deg off along the calibrated parameter's own column, plus a
     # small wobble. chi2_0 = sum ((5 + w) / 0.5)^2 = 800 + 4 sum w^2 = 800.72 (sum w = 0);
     # projected off ONE, 4 sum w^2 = 0.72 is left: 0.09 % of chi2_0, within the noise
-    w = 0.15 * np.array([1, -1, 1, -1, 1, -1, 1, -1])
-    d = diagnose(5.0 + w, np.full(N, 0.5), ONE[:, None], [sig("tilt", X)])
+    d = _stopped_short()
     assert d.chi2 == pytest.approx(800.72, rel=1e-12)
     assert d.verdict == "unexplained"
     assert "would absorb 800.0 of that chi2" in d.message
     assert "ranking is not evidence here" in d.message
     # the same 5 deg along a column the parameter does not have (a tilt it cannot absorb)
     # is what the candidates are for: no such warning
-    d2 = diagnose(5.0 * (X - X.mean()) / 2.29 + w, np.full(N, 0.5), ONE[:, None], [])
+    d2 = diagnose(5.0 * (X - X.mean()) / 2.29 + WOBBLE, np.full(N, 0.5), ONE[:, None], [])
     assert d2.verdict == "unexplained"
     assert "would absorb" not in d2.message
 
@@ -392,8 +401,7 @@ def test_delta_bic_does_not_credit_a_candidate_with_what_the_calibration_did_not
     # parameter's own column. A tilt fitted on the 0.72 left is scored against those 0.72
     # (its chi2 after, minus 0.72, plus ln 8 for its one parameter), not against 800.72,
     # which would have given it delta-BIC -798.0 (strong evidence for nothing)
-    w = 0.15 * np.array([1, -1, 1, -1, 1, -1, 1, -1])
-    d = diagnose(5.0 + w, np.full(N, 0.5), ONE[:, None], [sig("tilt", X)])
+    d = _stopped_short()
     top = d.ranking[0]
     assert top.delta_bic == pytest.approx(top.chi2_after - 0.72 + math.log(8), abs=1e-9)
     assert top.delta_bic > -6 and d.verdict == "unexplained"
