@@ -20,6 +20,13 @@ displacement; both cap at mu Fn.
 Run (from the repository root; needs ``lmp`` on PATH):
     python benchmarks/dem_lammps.py                    # N = 2000, both phases
     python benchmarks/dem_lammps.py --n 2000 8000 --phases deposition
+    python benchmarks/dem_lammps.py --n 8000 --phases deposition --two-cores --repeat 5
+
+``--two-cores`` adds LAMMPS on two MPI ranks (``mpirun``) and two one-thread copies of ours
+run at once, each pinned to its core: what this machine gives two independent jobs is the
+ceiling for two threads in one. ``--repeat`` runs the whole round several times and reports
+the median and range of each ratio, every ratio taken within one round: this machine's
+speed drifts by tens of per cent from one minute to the next, for LAMMPS as for us.
 """
 
 import argparse
@@ -96,12 +103,14 @@ def build_sim(x, y, r, width, top, threads=1):
 SORT_EVERY = 1000
 
 
-def run_ours(datafile, steps, threads=1):
+def run_ours(datafile, steps, threads=1, barrier=None):
     x, y, r, width, top = read_data(datafile)
     sim = build_sim(x, y, r, width, top, threads)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)   # busy-machine warning for threads
         sim.run(steps=1)                   # compile / load the kernel outside the timing
+    if barrier is not None:
+        barrier.wait()                     # the copies of run_copies start timing together
     ke = {}
     t0 = time.perf_counter()
     c0 = time.process_time()
@@ -126,10 +135,38 @@ def run_ours(datafile, steps, threads=1):
             "rate_cpu": x.shape[0] * (steps - 1) / cpu, "rebuilds": sim.rebuild_count()}
 
 
-def run_lammps(workdir, n, steps):
+def _copy(datafile, steps, cpu, barrier, queue):
+    os.sched_setaffinity(0, {cpu})
+    queue.put(run_ours(datafile, steps, barrier=barrier))
+
+
+def run_copies(datafile, steps, copies):
+    """``copies`` one-thread runs of ours at once, each on its own core, timed together: what
+    the machine gives independent work on that many cores (shared caches, memory bandwidth,
+    the host's scheduling of the virtual cores), the ceiling for threads in one run.
+    Returns the copies' results."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    barrier, queue = ctx.Barrier(copies), ctx.Queue()
+    cpus = sorted(os.sched_getaffinity(0))
+    procs = [ctx.Process(target=_copy, args=(datafile, steps, cpus[k % len(cpus)], barrier,
+                                             queue)) for k in range(copies)]
+    for p in procs:
+        p.start()
+    out = [queue.get() for _ in procs]
+    for p in procs:
+        p.join()
+    return out
+
+
+def run_lammps(workdir, n, steps, ranks=1):
     env = dict(os.environ, OMP_NUM_THREADS="1")
     cmd = ["lmp", "-var", "N", str(n), "-var", "steps", str(steps), "-in",
            os.path.join(PEERS, "bench_lammps.in"), "-log", "none"]
+    if ranks > 1:
+        # LAMMPS's own parallelism: a spatial decomposition over MPI ranks
+        cmd = ["mpirun", "--allow-run-as-root", "-np", str(ranks), *cmd]
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     out = subprocess.run(cmd, cwd=workdir, env=env, capture_output=True, text=True,
                          check=True).stdout
@@ -161,6 +198,82 @@ def compile_time():
     return float(out.strip().splitlines()[-1])
 
 
+def _measure(datafile, work, n, ph, steps, args):
+    """One round: ours on one thread, LAMMPS on one rank, ours on two threads, and with
+    ``--two-cores`` two copies of ours at once and LAMMPS on two ranks; prints its lines
+    and returns the results (None for what was skipped)."""
+    ours = run_ours(datafile, steps)
+    ts = args.thread_steps or steps
+    one = ours if ts == steps else None
+    two = copies = lmp2 = None
+    lmp = None if args.no_lammps or not shutil.which("lmp") else run_lammps(work, n, steps)
+    if not args.no_threads:
+        one = one or run_ours(datafile, ts)
+        two = run_ours(datafile, ts, threads=2)
+        two["speedup"] = two["rate"] / one["rate"]
+        two["steps_timed"] = ts
+    if args.two_cores:
+        one = one or run_ours(datafile, ts)
+        copies = run_copies(datafile, ts, 2)
+        copies = {"rates": [c["rate"] for c in copies],
+                  "ceiling": sum(c["rate"] for c in copies) / one["rate"]}
+        if lmp and shutil.which("mpirun"):
+            lmp2 = run_lammps(work, n, steps, ranks=2)
+            lmp2["speedup"] = lmp2["rate"] / lmp["rate"]
+    line = (f"N={n:6d} {ph:10s} {steps:6d} steps | ours {ours['rate']:.3g} p-steps/s "
+            f"({ours['wall']:.2f} s wall; {ours['rate_cpu']:.3g} per CPU-s; "
+            f"{ours['rebuilds']} list builds)")
+    if lmp:
+        line += (f" | LAMMPS {lmp['rate']:.3g} ({lmp['wall']:.2f} s wall; "
+                 f"{lmp['rate_cpu']:.3g} per CPU-s) | ours/LAMMPS wall "
+                 f"{ours['rate'] / lmp['rate']:.2f}, "
+                 f"CPU {ours['rate_cpu'] / lmp['rate_cpu']:.2f}")
+    if two:
+        line += (f" | 2 threads {two['rate']:.3g} (wall speed-up x{two['speedup']:.2f} "
+                 f"over the first {two['steps_timed']} steps)")
+    print(line, flush=True)
+    if copies:
+        each = " + ".join(f"{r:.3g}" for r in copies["rates"])
+        line = (f"    two cores: two one-thread copies of ours at once {each} = "
+                f"x{copies['ceiling']:.2f} one alone (the ceiling for 2 threads)")
+        if lmp2:
+            line += (f"; LAMMPS on 2 MPI ranks {lmp2['rate']:.3g} = x{lmp2['speedup']:.2f} "
+                     "one rank")
+            if two:
+                line += f"; ours 2 threads / LAMMPS 2 ranks {two['rate'] / lmp2['rate']:.2f}"
+        print(line, flush=True)
+    if lmp and lmp["ke20k"] and ours["ke20k"]:
+        dev = ours["ke20k"] / lmp["ke20k"] - 1
+        print(f"    KE at step 20000: ours {ours['ke20k']:.5g} J, LAMMPS "
+              f"{lmp['ke20k']:.5g} J ({100 * dev:+.2f} %)", flush=True)
+    return {"ours": ours, "two": two, "lmp": lmp, "copies": copies, "lmp2": lmp2}
+
+
+def _print_medians(n, ph, reps):
+    """Median and range over the rounds of each ratio; each ratio is taken within one
+    round (runs minutes apart on a machine whose speed drifts by tens of per cent)."""
+    def stat(vals):
+        vals = [v for v in vals if v is not None]
+        if not vals:
+            return None
+        return f"{np.median(vals):.2f} ({min(vals):.2f}-{max(vals):.2f})"
+
+    parts = {
+        "ours/LAMMPS": stat([m["ours"]["rate"] / m["lmp"]["rate"] if m["lmp"] else None
+                             for m in reps]),
+        "2 threads / 1": stat([m["two"]["speedup"] if m["two"] else None for m in reps]),
+        "two copies / one (ceiling)": stat([m["copies"]["ceiling"] if m["copies"] else None
+                                            for m in reps]),
+        "LAMMPS 2 ranks / 1": stat([m["lmp2"]["speedup"] if m["lmp2"] else None
+                                    for m in reps]),
+        "ours 2 threads / LAMMPS 2 ranks": stat(
+            [m["two"]["rate"] / m["lmp2"]["rate"] if m["two"] and m["lmp2"] else None
+             for m in reps]),
+    }
+    print(f"N={n:6d} {ph}: median (range) over {len(reps)} rounds: "
+          + "; ".join(f"{k} {v}" for k, v in parts.items() if v), flush=True)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, nargs="+", default=[2000], help="particle counts")
@@ -171,6 +284,12 @@ def main(argv=None):
     ap.add_argument("--thread-steps", type=int, default=None,
                     help="time the 1- and 2-thread comparison on this many steps only")
     ap.add_argument("--workdir", default=None, help="folder for init_N.data (default: temp)")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="rounds per N and phase; with more than one, the median and range "
+                         "of each ratio over the rounds")
+    ap.add_argument("--two-cores", action="store_true",
+                    help="also time LAMMPS on 2 MPI ranks and two one-thread copies of ours "
+                         "at once (the machine's ceiling for two threads)")
     args = ap.parse_args(argv)
     work = args.workdir or tempfile.mkdtemp(prefix="dem_bench_")
     os.makedirs(work, exist_ok=True)
@@ -182,33 +301,10 @@ def main(argv=None):
         datafile = os.path.join(work, f"init_{n}.data")
         for ph in args.phases:
             steps = PHASES[ph]
-            ours = run_ours(datafile, steps)
-            two = None
-            if not args.no_threads:
-                ts = args.thread_steps or steps
-                one = ours if ts == steps else run_ours(datafile, ts)
-                two = run_ours(datafile, ts, threads=2)
-                two["speedup"] = two["rate"] / one["rate"]
-                two["steps_timed"] = ts
-            lmp = None if args.no_lammps or not shutil.which("lmp") else run_lammps(
-                work, n, steps)
-            rows.append((n, ph, ours, two, lmp))
-            line = (f"N={n:6d} {ph:10s} {steps:6d} steps | ours {ours['rate']:.3g} p-steps/s "
-                    f"({ours['wall']:.2f} s wall; {ours['rate_cpu']:.3g} per CPU-s; "
-                    f"{ours['rebuilds']} list builds)")
-            if lmp:
-                line += (f" | LAMMPS {lmp['rate']:.3g} ({lmp['wall']:.2f} s wall; "
-                         f"{lmp['rate_cpu']:.3g} per CPU-s) | ours/LAMMPS wall "
-                         f"{ours['rate'] / lmp['rate']:.2f}, "
-                         f"CPU {ours['rate_cpu'] / lmp['rate_cpu']:.2f}")
-            if two:
-                line += (f" | 2 threads {two['rate']:.3g} (wall speed-up x{two['speedup']:.2f} "
-                         f"over the first {two['steps_timed']} steps)")
-            print(line, flush=True)
-            if lmp and lmp["ke20k"] and ours["ke20k"]:
-                dev = ours["ke20k"] / lmp["ke20k"] - 1
-                print(f"    KE at step 20000: ours {ours['ke20k']:.5g} J, LAMMPS "
-                      f"{lmp['ke20k']:.5g} J ({100 * dev:+.2f} %)", flush=True)
+            reps = [_measure(datafile, work, n, ph, steps, args) for _ in range(args.repeat)]
+            rows.extend((n, ph, m["ours"], m["two"], m["lmp"]) for m in reps)
+            if args.repeat > 1:
+                _print_medians(n, ph, reps)
     print(f"load average at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores "
           "(wall-clock rates are only comparable on an idle machine)")
     print("rerun: python benchmarks/dem_lammps.py " + " ".join(sys.argv[1:]))

@@ -30,6 +30,7 @@ ROOT = os.path.dirname(HERE)
 PEERS = os.path.join(ROOT, "..", "shared", "peers")
 
 SETTINGS = {
+    "active": {"OMP_WAIT_POLICY": "ACTIVE"},
     "spin 100000": {"GOMP_SPINCOUNT": "100000"},
     "spin 10000": {"GOMP_SPINCOUNT": "10000"},
     "spin 1000": {"GOMP_SPINCOUNT": "1000"},
@@ -63,6 +64,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=8000, help="disks")
     ap.add_argument("--steps", type=int, default=20000, help="steps timed")
+    ap.add_argument("--settings", nargs="+", choices=sorted(SETTINGS), default=None,
+                    help="the settings to run (default: all); the engine's own is spin 1000")
     args = ap.parse_args(argv)
     work = tempfile.mkdtemp(prefix="omp_wait_")
     subprocess.run([sys.executable, os.path.join(PEERS, "gen_init.py"), str(args.n)],
@@ -72,6 +75,8 @@ def main(argv=None) -> int:
           f"N = {args.n}, {args.steps} steps")
     _one(SETTINGS["passive"], data, 200)   # fill the kernel cache outside the timings
     for name, setting in SETTINGS.items():
+        if args.settings and name not in args.settings:
+            continue
         idle = _one(setting, data, args.steps)
         busy_proc = subprocess.Popen([sys.executable, "-c", "while True: pass"])
         try:

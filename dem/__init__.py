@@ -11,6 +11,7 @@ from dem.errors import DEMError, DEMInputError, InstabilityError
 from dem.output import render_png, write_vtk
 from dem.simulation import Simulation
 from dem.snapshot import Snapshot
+from dem.threads import ThreadChooser
 
 __version__ = "0.1.0"
 
@@ -22,6 +23,7 @@ __all__ = [
     "InstabilityError",
     "Simulation",
     "Snapshot",
+    "ThreadChooser",
     "available_effects",
     "clump_mass_properties",
     "load_clump_library",

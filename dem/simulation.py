@@ -18,6 +18,7 @@ from dem.contact_laws import hertz_alpha, zeta_from_restitution
 from dem.effects import get_effect
 from dem.errors import DEMInputError, InstabilityError
 from dem.snapshot import Snapshot
+from dem.threads import ThreadChooser
 
 _BETA = {"sphere": 0.4, "disk": 0.5}
 _NP = 5  # pair-table columns: kcoef, scoef, mu, damping factor D, tangential damping fraction
@@ -64,7 +65,10 @@ class Simulation:
         radius and re-chooses it as the run goes from its rebuild rate and listed pairs
         (:mod:`dem.skin`; the result is the same whatever the skin).
     threads : int
-        Number of fixed force chunks (1 = serial kernel; 2 = two-thread kernel).
+        Number of fixed force chunks (1 = serial kernel; 2 = two-thread kernel). The result
+        depends on this number only; each kernel call runs the chunks on all the threads
+        or on one, whichever the run has timed faster (:mod:`dem.threads`,
+        :meth:`thread_use`).
     seed : int
         Recorded with the state (the engine itself draws no random numbers).
     max_overlap : float
@@ -160,6 +164,7 @@ class Simulation:
         self._dirty = True
         self._wf = np.zeros((1, 0, 2))
         self._stats = {"rebuilds": 0, "peak_overlap": 0.0}
+        self._chooser = None
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -616,14 +621,25 @@ class Simulation:
                 if e.kind == "contact":
                     base += e.n_history
         self._kernel = _codegen.compose(self.contact, kern_eff, self.threads)
+        # the serial kernel runs the same chunks one after the other, bit for bit the same
+        # result (dem.threads); Numba loads or compiles each at its first call, which the
+        # chooser does not time
+        self._serial = None
+        if self.threads > 1:
+            self._serial = _codegen.compose(self.contact, kern_eff, 1)
+            if self._chooser is None:
+                self._chooser = ThreadChooser(self.threads)
+            else:
+                self._chooser.restart()
         if self.threads > 1:
             load = os.getloadavg()[0] if hasattr(os, "getloadavg") else 0.0
             if load > (os.cpu_count() or 1):
                 warnings.warn(
                     f"threads={self.threads} with load average {load:.1f} above the "
-                    f"{os.cpu_count()} cores: the per-step thread synchronisation makes this "
-                    "much slower than threads=1 on a busy machine", RuntimeWarning,
-                    stacklevel=3)
+                    f"{os.cpu_count()} cores: the per-step thread synchronisation is slower "
+                    "than one thread on a busy machine; the run will time both and keep to "
+                    "one thread while that is faster (the result is the same)",
+                    RuntimeWarning, stacklevel=3)
         self._eff_params = tuple(e.pack(self) for e in self._effects
                                  if e.kind in ("contact", "body"))
         n = self.n_balls
@@ -716,6 +732,12 @@ class Simulation:
                 bar.close()
         return done
 
+    def _kernel_on(self, threads):
+        """The step kernel for a call on ``threads`` threads: the parallel one, or for one
+        thread the serial kernel over the same chunks (the parallel kernel on one thread
+        ran 0.75-0.80x of it: each region's launch costs, N 2,000-8,000 disks)."""
+        return self._kernel if threads > 1 else self._serial
+
     def _rebuild_lists(self):
         """Build the neighbour lists now, exactly as the kernel does at a rebuild."""
         from dem.neighbours import ball_skins, build_pairs_eff, build_wall_pairs_eff, pair_chunks
@@ -768,7 +790,7 @@ class Simulation:
         b, c, w = self._b, self._c, self._w
         L = self._lists
         status = np.zeros(7)
-        out = self._kernel(
+        args = (
             int(nsteps), self.dt, self.gravity[0], self.gravity[1], self.local_damping,
             self.max_overlap, self._skin,
             b["x"], b["y"], b["vx"], b["vy"], b["w"], b["th"], b["r"], b["rchk"], b["inv_m"],
@@ -783,6 +805,12 @@ class Simulation:
             self._P, L[0], L[1], L[2], L[3], L[4], L[5], self._pbounds, self._force_rebuild,
             status,
             *self._eff_params)
+        if self._chooser is None:
+            out = self._kernel(*args)
+        else:
+            # all the chunks on all the threads or on one, whichever has been faster: the
+            # same result either way (dem.threads)
+            out = self._chooser.timed(int(nsteps), lambda k: self._kernel_on(k)(*args))
         self._lists = list(out[:6])
         done = int(out[6])
         self._last_rebuilds = int(out[7])
@@ -961,6 +989,12 @@ class Simulation:
     def wall_forces(self):
         """Force (N) the balls exert on each wall in the last step, shape (n_walls, 2)."""
         return self._wf.sum(axis=0).copy()
+
+    def thread_use(self):
+        """How the run's threads were used: the chunks it was built with (``threads``), the
+        setting now (``active``), steps run on each number of threads, trials of the other
+        setting and switches (:class:`dem.threads.ThreadChooser`); None with one thread."""
+        return None if self._chooser is None else self._chooser.summary()
 
     def rebuild_count(self):
         """Number of neighbour-list rebuilds so far (a performance diagnostic)."""
