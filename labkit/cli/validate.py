@@ -1,10 +1,11 @@
-"""``labkit validate MEAS --model MODEL [--with EFFECT] [--out DIR] [--json]``.
+"""``labkit validate MEAS --model MODEL [--with EFFECT] [--compare A,B] [--out DIR] [--json]``.
 
 Runs (or reuses from the store) the DEM for every measurement row, calibrates the model
 file's free parameters, diagnoses the residuals against the candidate effects and writes
 the HTML report, figures and CSVs. ``--with EFFECT`` switches a candidate on (its
 strength becomes a calibrated parameter, starting where the last diagnosis put it) and
-the step is added to the history in the output folder.
+the step is added to the history in the output folder. ``--compare A,B`` re-fits with
+each effect alone and ranks the fits (:mod:`labkit.validation.compare`).
 """
 
 from __future__ import annotations
@@ -65,6 +66,14 @@ def register(subparsers) -> None:
                         "(repeatable; comma lists allowed)")
     p.add_argument("--no-diagnose", action="store_true",
                    help="skip the diagnosis (no signature runs)")
+    p.add_argument("--compare", action="append", default=[], metavar="EFFECT",
+                   help="re-fit with each of these effects alone (on top of any --with), "
+                        "rank the fits by BIC and say whether these tests tell them apart "
+                        "(at least two; repeatable; comma lists allowed); writes "
+                        "compare.csv and adds no step to the history")
+    p.add_argument("--next-tests", type=int, default=3, metavar="N",
+                   help="with --compare: where fits are not told apart, propose the N "
+                        "unmeasured conditions that separate them best (0: none)")
     p.set_defaults(func=run)
 
 
@@ -135,6 +144,8 @@ def run(args) -> int:
     restart = model.start_values()
     model = model.with_start(warm)
     predict = make_predictor(args)
+    if args.compare:
+        return _compare(args, predict, model, table, out, starts, warm)
     result = validate(predict, model, table, run_diagnosis=not args.no_diagnose,
                       seeds=_seeds(args.seeds), max_iter=args.max_iter, restart=restart)
     summ = result.summary()
@@ -153,6 +164,53 @@ def run(args) -> int:
         emit_json(doc)
     else:
         print_summary(result, steps, files, replaced=extra.get("substituted_runs") or ())
+    return 0
+
+
+def _compare(args, predict, model, table, out, starts, warm) -> int:
+    """``--compare``: each effect re-fitted alone, the fits ranked, next tests where tied."""
+    import pandas as pd
+
+    from labkit.fileio import write_csv, write_json
+    from labkit.validation.compare import compare_effects
+    from labkit.validation.nexttest import propose_tests
+
+    names = _effects(args.compare)
+    if args.next_tests < 0:
+        raise InputError("--next-tests must be >= 0", field="--next-tests")
+    for n in names:
+        model.candidate(n)              # an unknown name: exit 2 before any run
+    comp = compare_effects(predict, model, table, names, starts=starts, warm=warm,
+                           seeds=_seeds(args.seeds), max_iter=args.max_iter)
+    proposals = []
+    if args.next_tests and comp.pairs():
+        best = comp.alternatives[0].validation
+        proposals = propose_tests(predict, model, table, best.calibration, None,
+                                  pairs=comp.pairs(), fits=comp.fits(),
+                                  seeds=_seeds(args.seeds), n_best=args.next_tests)
+    write_csv(out / "compare.csv", comp.table())
+    if proposals:
+        write_csv(out / "next_tests.csv", pd.DataFrame(
+            [{**t.conditions, "pair": " vs ".join(t.pair),
+              **{f"angle_{k}_deg": v for k, v in t.angles_deg.items()},
+              "difference_deg": t.difference_deg, "sd_deg": t.sd_deg, "gain": t.gain}
+             for t in proposals]))
+    doc = {**comp.to_dict(), "next_tests": [t.to_dict() for t in proposals]}
+    write_json(out / "compare.json", doc)
+    if args.json:
+        emit_json(doc)
+        return 0
+    print(comp.message)
+    for r in comp.table().to_dict(orient="records"):
+        print(f"  {r['rank']}. {r['effect']:<22s} delta-BIC {r['delta_bic']:+7.1f}  chi2 "
+              f"{r['chi2']:.1f}/{r['dof']}  RMSE {r['rmse_deg']:.2f} deg  {r['strength']}")
+    if proposals:
+        print("next tests to run (conditions not yet measured that would tell them apart, "
+              "each effect at its own fit, best first):")
+        for t in proposals:
+            print("  " + t.line())
+    print(f"written: {out / 'compare.csv'}, {out / 'compare.json'}"
+          + (f", {out / 'next_tests.csv'}" if proposals else ""))
     return 0
 
 

@@ -5,6 +5,7 @@ sees the model only as a predictor callable, so it runs on the DEM
 (:mod:`~labkit.validation.engine`) or on any other model.
 """
 
+from labkit.validation.compare import Alternative, Comparison, compare_effects
 from labkit.validation.diagnose import (
     CandidateResult,
     Confusion,
@@ -34,5 +35,5 @@ __all__ = [
     "DEFAULT_REPEATABILITY_DEG", "MeasurementTable", "read_measurements", "Candidate",
     "FreeParameter", "ModelFile", "read_model", "write_model", "read_design", "synthesize",
     "TestProposal", "propose_tests", "EffectLoop", "Validation", "add_effects", "effect_loop",
-    "validate",
+    "validate", "Alternative", "Comparison", "compare_effects",
 ]

@@ -676,7 +676,9 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
                     f"{chi2_0 - rp2:.1f} of that chi2, which the calibration did not reach "
                     f"(a response gone flat, or a parameter on its bound): the candidates "
                     f"are measured against that linear estimate, so their ranking is not "
-                    f"evidence here; re-fit with each candidate added (--with) and compare")
+                    f"evidence here; re-fit with each candidate added and compare the fits "
+                    f"(labkit validate --compare "
+                    f"{','.join(c.name for c in results)})")
         if follows:
             msg += "; " + _follows_text(follows, "it still follows")
             suggested = _acting_along(results, follows, covariates)

@@ -82,6 +82,33 @@ def pairs_to_separate(diagnosis: Diagnosis) -> list[tuple[str, str]]:
     return pairs
 
 
+def _effect_config(row: dict, combo: dict, model: ModelFile, c, params: dict, strength):
+    """The run config of one row ``combo`` with candidate ``c`` on: the calibrated
+    parameters from ``params`` (labels, per level where a parameter acts per column) and
+    its strength ``strength`` (number or level -> number; None: from ``params`` where
+    they hold it, as a re-fit with the effect does, else the probe). None where ``params``
+    has no value for the row's level."""
+    cfg = dict(row)
+    for p in model.calibrate:
+        lab = f"{p.name}[{combo.get(p.per)}]" if p.per else p.name
+        if lab not in params:
+            return None
+        cfg[p.name] = params[lab]
+    s = strength
+    if isinstance(s, dict):
+        lv = str(combo.get(c.per))
+        s = s.get(lv, float(np.mean(list(s.values()))) if s else c.probe)
+    if s is None:
+        lab = f"{c.param}[{combo.get(c.per)}]" if c.per else c.param
+        s = params.get(lab)
+    cfg.update(c.enable)
+    # a linear strength outside the candidate's physical range (a negative surface
+    # energy) is no state the model can run: the nearest one it can
+    s = float(c.probe if s is None else s)
+    cfg[c.param] = min(max(s, c.lower), c.upper)
+    return cfg
+
+
 def _used_columns(model: ModelFile, table: MeasurementTable) -> list[str]:
     used = set(model.columns) | set(model.lookup)
     used |= {p.per for p in model.calibrate if p.per}
@@ -102,18 +129,25 @@ def _key(row: dict) -> str:
 
 
 def propose_tests(predict: Predictor, model: ModelFile, table: MeasurementTable,
-                  calibration: Calibration, diagnosis: Diagnosis, *,
+                  calibration: Calibration, diagnosis: Diagnosis | None, *,
                   pairs: Sequence[tuple[str, str]] | None = None,
                   seeds: Sequence[int] | None = None, n_best: int = 3,
-                  max_candidates: int = 16, rng_seed: int = 0) -> list[TestProposal]:
+                  max_candidates: int = 16, rng_seed: int = 0,
+                  fits: dict | None = None) -> list[TestProposal]:
     """Rank unmeasured conditions by how well a measurement there separates each pair.
 
     Parameters
     ----------
     predict, model, table, calibration, diagnosis
-        What the diagnosis used (:func:`labkit.validation.validate`).
+        What the diagnosis used (:func:`labkit.validation.validate`). Each effect of a
+        pair runs at the calibration's parameters and the strength the diagnosis fitted,
+        unless ``fits`` is given.
+    fits : dict, optional
+        Effect -> the parameters (labels -> value) of the model re-fitted with that effect
+        (:meth:`labkit.validation.compare.Comparison.fits`): each effect then runs at its
+        own fit, friction included. ``diagnosis`` may then be None.
     pairs : sequence of (str, str), optional
-        Default :func:`pairs_to_separate`.
+        Default :func:`pairs_to_separate` (required without a diagnosis).
     seeds : sequence of int, optional
         Default the calibration's.
     n_best : int
@@ -127,6 +161,8 @@ def propose_tests(predict: Predictor, model: ModelFile, table: MeasurementTable,
     list of TestProposal
         Best first within each pair, pairs in the order given.
     """
+    if pairs is None and diagnosis is None:
+        raise ValueError("propose_tests: give pairs when there is no diagnosis")
     pairs = list(pairs_to_separate(diagnosis) if pairs is None else pairs)
     if not pairs:
         return []
@@ -148,7 +184,7 @@ def propose_tests(predict: Predictor, model: ModelFile, table: MeasurementTable,
     params = calibration.params
     fixed = model.fixed_config()
     cands = {c.name: c for c in model.candidates}
-    strengths = diagnosis.strengths()
+    strengths = diagnosis.strengths() if diagnosis is not None else {}
     s_meas = float(np.median(table.sigma))
     s_model = float(np.median(calibration.model_se)) if len(calibration.model_se) else 0.0
     sd = math.sqrt(s_meas**2 + 2.0 * s_model**2)
@@ -156,32 +192,18 @@ def propose_tests(predict: Predictor, model: ModelFile, table: MeasurementTable,
     for a, b in pairs:
         rows, cfgs = [], {a: [], b: []}
         for combo in combos:
-            base = dict(fixed)
             try:
-                base.update(model.row_config(combo))
+                row = dict(fixed)
+                row.update(model.row_config(combo))
             except InputError:  # a combination the lookups do not know
                 continue
-            ok = True
-            for p in model.calibrate:
-                lab = f"{p.name}[{combo.get(p.per)}]" if p.per else p.name
-                if lab not in params:
-                    ok = False
-                    break
-                base[p.name] = params[lab]
-            if not ok:
+            pair_cfgs = [_effect_config(row, combo, model, cands[name],
+                                        fits[name] if fits else params,
+                                        None if fits else strengths.get(name))
+                         for name in (a, b)]
+            if any(cfg is None for cfg in pair_cfgs):
                 continue
-            for name in (a, b):
-                c = cands[name]
-                s = strengths.get(name)
-                if isinstance(s, dict):
-                    lv = str(combo.get(c.per))
-                    s = s.get(lv, float(np.mean(list(s.values()))) if s else c.probe)
-                cfg = dict(base)
-                cfg.update(c.enable)
-                # a linear strength outside the candidate's physical range (a negative
-                # surface energy) is no state the model can run: the nearest one it can
-                s = float(c.probe if s is None else s)
-                cfg[c.param] = min(max(s, c.lower), c.upper)
+            for name, cfg in zip((a, b), pair_cfgs, strict=True):
                 cfgs[name].append(cfg)
             rows.append(combo)
         if not rows:

@@ -211,3 +211,44 @@ def test_max_iter_default_is_the_library_s_and_the_benchmark_s():
         assert args.max_iter == MAX_ITER == 6
     sig = inspect.signature(run_randomized)
     assert sig.parameters["base_iter"].default == sig.parameters["after_iter"].default == MAX_ITER
+
+
+def test_validate_compare_ranks_refits_and_says_when_the_tests_cannot_tell(files, capsys):
+    # truth: rolling resistance 0.1 at friction 0.7. On the confounded design (1 ball with
+    # 0.3 mm, 4 balls with 1.2 mm) cohesion (2 gamma / d50) fits the same two row groups
+    # as rolling resistance (9 mu_r / (mu_r + 0.15) / bpc): a tie, with the two unmeasured
+    # combinations proposed; on the full design rolling resistance wins outright
+    d = files
+    rows = [{"balls_per_clump": b, "d50_mm": s, "drop_height_mm": 100}
+            for b, s in [(1, 0.3), (4, 1.2)] * 4]
+    (d / "conf.csv").write_text(pd.DataFrame(rows).to_csv(index=False))
+    for design, meas in (("conf.csv", "mc.csv"), ("design.csv", "mf.csv")):
+        assert main(["synth", "measurements", "--truth", str(d / "truth.toml"), "--design",
+                     str(d / design), "--noise", "0.5", "--out", str(d / meas)]) == 0
+    capsys.readouterr()
+    assert main(["validate", str(d / "mc.csv"), "--model", str(d / "model.toml"),
+                 "--compare", "rolling_resistance,cohesion", "--next-tests", "2",
+                 "--out", str(d / "cc")]) == 0
+    text = capsys.readouterr().out
+    assert "do not tell them apart" in text and "next tests to run" in text
+    cmp_ = pd.read_csv(d / "cc" / "compare.csv")
+    assert set(cmp_["effect"]) == {"rolling_resistance", "cohesion"}
+    assert cmp_["tied_with_best"].all() and (cmp_["delta_bic"] < 2.0).all()
+    nt = pd.read_csv(d / "cc" / "next_tests.csv")
+    assert set(zip(nt["balls_per_clump"], nt["d50_mm"], strict=True)) == {(1, 1.2), (4, 0.3)}
+    assert (nt["gain"] > 4).all()
+    assert not (d / "cc" / "history.json").exists()      # a comparison is not a step
+    assert main(["validate", str(d / "mf.csv"), "--model", str(d / "model.toml"),
+                 "--compare", "rolling_resistance", "--compare", "cohesion",
+                 "--out", str(d / "cf"), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["best"] == "rolling_resistance" and doc["tied"] == ["rolling_resistance"]
+    second = doc["alternatives"][1]
+    assert second["effect"] == "cohesion" and second["delta_bic"] > 10
+    fitted = doc["alternatives"][0]["strength"]
+    assert fitted.startswith("effects.rolling_resistance.mu_r = ")
+    assert float(fitted.split("= ")[1].split(" ")[0]) == pytest.approx(0.1, rel=0.3)
+    assert main(["validate", str(d / "mf.csv"), "--model", str(d / "model.toml"),
+                 "--compare", "rolling_resistance", "--out", str(d / "c1")]) == 2
+    assert main(["validate", str(d / "mf.csv"), "--model", str(d / "model.toml"),
+                 "--compare", "rolling_resistance,no_such", "--out", str(d / "c1")]) == 2
