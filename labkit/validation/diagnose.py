@@ -254,6 +254,11 @@ class Diagnosis:
     #: follows (their straight-line signature missed a response far from linear): the
     #: ones to add and re-fit to see
     suggested: tuple = field(default=())
+    #: with "unexplained": the calibrated parameters' own linearisation would absorb nearly
+    #: all the calibration left (it stopped short: a bound, a flat response), so the
+    #: ranking is not evidence; re-fit with each candidate
+    #: (:func:`labkit.validation.compare.compare_effects`) decides
+    unreached: bool = False
 
     def table(self) -> pd.DataFrame:
         return pd.DataFrame([c.as_row() for c in self.ranking])
@@ -289,6 +294,7 @@ class Diagnosis:
         return {"verdict": self.verdict, "best": self.best, "message": self.message,
                 "chi2": self.chi2, "dof": self.dof, "p_value": self.p_value,
                 "follows": self.follows, "suggested": list(self.suggested),
+                "unreached": self.unreached,
                 "ranking": [c.as_row() for c in self.ranking],
                 "confusable": [{"a": c.a, "b": c.b, "cosine": c.cosine,
                                 "separate_by": list(c.separate_by), "advice": c.advice()}
@@ -590,6 +596,7 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
     strong = strong and not overfit and not unshown
     follows = None
     suggested: list = []
+    unreached = False
 
     def left_after(c):
         # the residual (noise units, projected) that candidate c leaves at its strength
@@ -667,6 +674,7 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
                        and not overfit else "") + ")")
         if p > 0 and rp2 < UNREACHED_SHARE * chi2_0 and \
                 stats.chi2.sf(rp2, dof0) >= P_CONSISTENT:
+            unreached = True
             # the calibrated parameters' own linearisation claims nearly all of what the
             # calibration left: the calibration is not at its minimum (a response gone
             # flat or a bound: seed 9 R13 of the randomized drum benchmark, friction on
@@ -690,7 +698,7 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
     return Diagnosis(verdict=verdict, best=name, ranking=tuple(results),
                      confusions=tuple(confusions), chi2=chi2_0, dof=dof0, p_value=p0,
                      follows=follows, message=msg, association=tuple(assoc_base),
-                     suggested=tuple(c.name for c in suggested))
+                     suggested=tuple(c.name for c in suggested), unreached=unreached)
 
 
 def _acting_along(results, follows, covariates) -> list:

@@ -70,6 +70,10 @@ class HiddenResult:
     #: per-level candidates an "unexplained" diagnosis suggests trying
     #: (:attr:`labkit.validation.diagnose.Diagnosis.suggested`)
     suggested: tuple = ()
+    #: where the diagnosis said its ranking is not evidence (:attr:`Diagnosis.unreached`):
+    #: the effects the re-fit comparison could not tell from its best, best first
+    #: (:func:`labkit.validation.compare.compare_effects`, ``labkit validate --compare``)
+    compared: tuple = ()
     noise_floor_deg: float | None = None
     model_sd_deg: float | None = None
     after_notes: tuple = ()
@@ -148,6 +152,15 @@ def run_hidden(predict, model: ModelFile, design: pd.DataFrame, case: HiddenCase
                noise_deg=noise_deg, rmse_before=rmse0, model_sd_deg=model_sd,
                follows=d.follows["covariate"] if d.follows else None,
                suggested=tuple(d.suggested))
+    if d.unreached:
+        # what the verdict tells the user to do: re-fit with each candidate and compare
+        from labkit.validation.compare import compare_effects
+
+        comp = compare_effects(predict, model, table, [c.name for c in d.ranking],
+                               starts=d.strengths(),
+                               warm=res.calibration.warm_start_values(), seeds=seeds,
+                               max_iter=after_iter)
+        out["compared"] = comp.tied
     if case.hidden is None:
         if d.verdict != "no effect needed":
             failures.append(f"expected 'no effect needed', got {d.verdict!r}")

@@ -204,6 +204,11 @@ def run_randomized(predict, world: World, n_cases: int, *, seed: int = 0,
                "suggested": ",".join(res.suggested),
                "right_suggested": truth is not None and named is None and
                truth in res.suggested,
+               # where the verdict says its ranking is not evidence: the re-fits it asks
+               # for (labkit validate --compare), the best and those tied with it
+               "compared": ",".join(res.compared),
+               "right_compared": truth is not None and named is None and
+               truth in res.compared,
                "strength_fitted": _fmt(fitted), "truth_value": _fmt(case.truth_value),
                "strength_ok": strength_ok, "truth_in_95ci": covered,
                "rmse_before": res.rmse_before,
@@ -252,6 +257,9 @@ def summarize(results: pd.DataFrame, *, noise_deg: float = 0.5) -> dict:
     # named by the verdict, or suggested by an "unexplained" one: what the study's loop adds
     sugg = float((big["right_named"] | big["right_suggested"]).mean()) \
         if len(big) and "right_suggested" in big else math.nan
+    # ... or among the best re-fits of the comparison an "unexplained" verdict asks for
+    comp = float((big["right_named"] | big["right_suggested"] | big["right_compared"]).mean()) \
+        if len(big) and "right_compared" in big else math.nan
     cov = big["truth_in_95ci"].dropna()
     coverage = float(cov.astype(bool).mean()) if len(cov) else math.nan
     ratio = results["rmse_after_over_noise"].dropna().astype(float)
@@ -262,6 +270,7 @@ def summarize(results: pd.DataFrame, *, noise_deg: float = 0.5) -> dict:
         "wrong_strong_rate": wrong,
         "right_first_rate": right, "right_named_rate": named,
         "right_named_or_suggested_rate": sugg,
+        "right_named_suggested_or_compared_rate": comp,
         "strength_within_30pct_rate": strength,
         "truth_in_95ci_rate": coverage,
         "rmse_after_over_noise_median": float(ratio.median()) if len(ratio) else math.nan,

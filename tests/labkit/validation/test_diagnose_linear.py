@@ -389,11 +389,12 @@ def test_unexplained_says_when_the_calibration_left_what_its_own_sensitivity_abs
     assert d.verdict == "unexplained"
     assert "would absorb 800.0 of that chi2" in d.message
     assert "ranking is not evidence here" in d.message
+    assert d.unreached and d.to_dict()["unreached"] is True
     # the same 5 deg along a column the parameter does not have (a tilt it cannot absorb)
     # is what the candidates are for: no such warning
     d2 = diagnose(5.0 * (X - X.mean()) / 2.29 + WOBBLE, np.full(N, 0.5), ONE[:, None], [])
     assert d2.verdict == "unexplained"
-    assert "would absorb" not in d2.message
+    assert "would absorb" not in d2.message and not d2.unreached
 
 
 def test_delta_bic_does_not_credit_a_candidate_with_what_the_calibration_did_not_reach():

@@ -266,3 +266,28 @@ def test_effect_loop_tries_the_candidate_an_unexplained_diagnosis_suggests():
     # a suggestion that does not lower the chi-square is not kept as a gain
     loop = effect_loop(refit(40.0), step(32.0, d), max_effects=2)
     assert loop.stopped == "adding plates did not lower the chi-square (32.0 -> 40.0)"
+
+
+def test_run_hidden_compares_refits_where_the_diagnosis_says_its_ranking_is_no_evidence(
+        monkeypatch):
+    # the wiring of labkit.validation.hidden: a diagnosis flagged ``unreached`` (seed 9
+    # R13 of the DEM drum, not drawn by the toy) has every candidate re-fitted alone; the
+    # truth's re-fit is best here (the full design tells the three apart)
+    import dataclasses
+
+    import labkit.validation.hidden as H
+
+    real = H.validate
+
+    def flagged(*a, **k):
+        v = real(*a, **k)
+        if v.diagnosis is None:
+            return v
+        return dataclasses.replace(v, diagnosis=dataclasses.replace(v.diagnosis,
+                                                                    unreached=True))
+
+    monkeypatch.setattr(H, "validate", flagged)
+    res = H.run_hidden(toy_predict, ModelFile.from_dict(MODEL), design(),
+                       H.HiddenCase("rr", truth(effects={"rolling_resistance": {"mu_r": 0.1}}),
+                                    "rolling_resistance", 0.1), noise_seed=3, base_iter=6)
+    assert res.compared == ("rolling_resistance",)
