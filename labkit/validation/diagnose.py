@@ -259,6 +259,9 @@ class Diagnosis:
     #: ranking is not evidence; re-fit with each candidate
     #: (:func:`labkit.validation.compare.compare_effects`) decides
     unreached: bool = False
+    #: calibrated values left on a bound with the residual pushing them further (set by
+    #: :func:`labkit.validation.workflow.validate`, which says so in ``message``)
+    bound: tuple = ()
 
     def table(self) -> pd.DataFrame:
         return pd.DataFrame([c.as_row() for c in self.ranking])
@@ -294,7 +297,7 @@ class Diagnosis:
         return {"verdict": self.verdict, "best": self.best, "message": self.message,
                 "chi2": self.chi2, "dof": self.dof, "p_value": self.p_value,
                 "follows": self.follows, "suggested": list(self.suggested),
-                "unreached": self.unreached,
+                "unreached": self.unreached, "bound": list(self.bound),
                 "ranking": [c.as_row() for c in self.ranking],
                 "confusable": [{"a": c.a, "b": c.b, "cosine": c.cosine,
                                 "separate_by": list(c.separate_by), "advice": c.advice()}

@@ -132,9 +132,34 @@ def validate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
                 break
             sigs = sigs2
             diag = diagnose(cal.residual, cal.sigma_total, jac, sigs, conditions)
+        diag = _note_bounds(diag, cal)
     return Validation(table=table, model=model, calibration=cal,
                       metrics=metrics(table.y, cal.predicted), diagnosis=diag,
                       signatures=tuple(sigs), effects=tuple(model.added))
+
+
+def _note_bounds(diag: Diagnosis, cal: Calibration) -> Diagnosis:
+    """The diagnosis with a note for each calibrated value left on a bound with the residual
+    pushing it further (:meth:`Calibration.at_bound`), recorded in ``Diagnosis.bound``.
+
+    Such a value was not projected out, so whatever the candidates explain includes what the
+    parameter beyond its bound would have: in the analytic toy, friction bounded at 0.6
+    against a truth of 0.9 and no effect, the verdict read "partly explained: cohesion, 71 %".
+    A lab whose bound is a convention rather than physics should widen it first."""
+    stuck = cal.at_bound()
+    if not stuck.any():
+        return diag
+    labels = cal.param.labels
+    names = tuple(labels[i] for i in np.flatnonzero(stuck))
+    parts = []
+    for i in np.flatnonzero(stuck):
+        side = "upper" if abs(cal.theta[i] - cal.param.upper[i]) < 1e-12 else "lower"
+        parts.append(f"{labels[i]} ended on its {side} bound {cal.theta[i]:.4g}")
+    note = ("; note: " + ", ".join(parts) + " with the residual pushing it further, so "
+            "what the candidates explain includes what a value beyond the bound would: "
+            "where such a value is physical, widen the bound ([[calibrate]] lower / upper "
+            "in the model file) and calibrate again before adding an effect")
+    return replace(diag, message=diag.message + note, bound=names)
 
 
 def second_start(predict: Predictor, model: ModelFile, table: MeasurementTable,

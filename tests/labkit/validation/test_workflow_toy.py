@@ -291,3 +291,25 @@ def test_run_hidden_compares_refits_where_the_diagnosis_says_its_ranking_is_no_e
                        H.HiddenCase("rr", truth(effects={"rolling_resistance": {"mu_r": 0.1}}),
                                     "rolling_resistance", 0.1), noise_seed=3, base_iter=6)
     assert res.compared == ("rolling_resistance",)
+
+
+def test_a_calibrated_value_pushed_against_its_bound_is_said_in_the_verdict():
+    # truth: friction 0.9, no effect; the model file caps friction at 0.6, so friction ends
+    # there with the residual pushing it further (10 atan(0.9) - 10 atan(0.6) = 1.9 deg on
+    # every row) and is not projected out: a candidate takes up the shift, and the verdict
+    # must say that the bound, not an effect, may be what is missing
+    import copy
+
+    m = copy.deepcopy(MODEL)
+    m["calibrate"][0]["upper"] = 0.6
+    t = ModelFile.from_dict({"seeds": [1, 2], "setup": {"friction": 0.9},
+                             "conditions": {"columns": COLUMNS}})
+    table = MeasurementTable.from_frame(synthesize(toy_predict, t, design(), noise_deg=0.5,
+                                                   seed=3))
+    d = validate(toy_predict, ModelFile.from_dict(m), table).diagnosis
+    assert d.bound == ("friction",) and d.to_dict()["bound"] == ["friction"]
+    assert "friction ended on its upper bound 0.6 with the residual pushing it further" \
+        in d.message and "widen the bound" in d.message
+    # within its range nothing is said
+    _, _, res = run_case(t)
+    assert res.diagnosis.bound == () and "bound" not in res.diagnosis.message
