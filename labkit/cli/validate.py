@@ -179,6 +179,9 @@ def _compare(args, predict, model, table, out, starts, warm) -> int:
     if args.next_tests < 0:
         raise InputError("--next-tests must be >= 0", field="--next-tests")
     for n in names:
+        if n in model.added:
+            raise InputError(f"--compare {n}: already switched on (--with or the model "
+                             "file); compare effects not yet added", field="--compare")
         model.candidate(n)              # an unknown name: exit 2 before any run
     comp = compare_effects(predict, model, table, names, starts=starts, warm=warm,
                            seeds=_seeds(args.seeds), max_iter=args.max_iter)

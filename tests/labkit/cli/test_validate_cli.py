@@ -252,3 +252,7 @@ def test_validate_compare_ranks_refits_and_says_when_the_tests_cannot_tell(files
                  "--compare", "rolling_resistance", "--out", str(d / "c1")]) == 2
     assert main(["validate", str(d / "mf.csv"), "--model", str(d / "model.toml"),
                  "--compare", "rolling_resistance,no_such", "--out", str(d / "c1")]) == 2
+    assert main(["validate", str(d / "mf.csv"), "--model", str(d / "model.toml"),
+                 "--with", "cohesion", "--compare", "rolling_resistance,cohesion",
+                 "--out", str(d / "c1")]) == 2
+    assert "already switched on" in capsys.readouterr().err
