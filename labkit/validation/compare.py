@@ -7,15 +7,21 @@ confusable, the question a lab asks next is which effect, added and fitted, expl
 measurements, and whether these measurements can tell. :func:`compare_effects` answers it
 the direct way: each alternative is added on its own, every parameter re-calibrated (the
 path of ``labkit validate --with``), and the fits are ranked by BIC,
-``chi2 + k ln n`` with ``k`` the calibrated parameters (a per-level effect pays for each
-level). Alternatives within :data:`TIE_BIC` of the best are reported as not told apart by
+``-2 ln L + k ln n`` with ``k`` the calibrated parameters (a per-level effect pays for each
+level) and ``-2 ln L = chi2 + sum(ln sigma_i^2)``
+(:meth:`labkit.validation.fit.Calibration.neg2_log_likelihood`): each fit weighs its rows by
+its own seed scatter, and chi-square alone favours a fit whose runs scatter widely.
+Alternatives within :data:`TIE_BIC` of the best are reported as not told apart by
 these tests, so that a lab measures the conditions that separate them
 (:func:`labkit.validation.nexttest.propose_tests` with each alternative at its own fit).
 
 Case: seed 9 R13 of the randomized drum benchmark (rolling resistance at 11 noise sd,
 friction ended on its bound 1.5): the diagnosis could not rank, and re-fitted alone
 rolling resistance reached chi2 1.72 and cohesion 1.52 on 9 dof (``benchmarks/README.md``,
-session 24): a tie, not a finding for cohesion.
+session 24): a tie, not a finding for cohesion. Seed 10 R12 (rolling resistance at 7.5
+sd) is why the likelihood ranks and not chi-square: cohesion re-fitted to 0.024 J/m^2 at
+friction 1.48 reached chi2 1.5 with an RMSE of 1.66 deg, rolling resistance chi2 9.0 with
+0.70 deg; the cohesive drum's seed scatter had widened its rows' uncertainty.
 """
 
 from __future__ import annotations
@@ -149,7 +155,7 @@ def compare_effects(predict: Predictor, model: ModelFile, table: MeasurementTabl
                      run_diagnosis=False, restart=restart)
         k = len(v.calibration.labels)
         alts.append(Alternative(effect=name, param=model.candidate(name).param, validation=v,
-                                bic=float(v.calibration.chi2 + k * math.log(n))))
+                                bic=v.calibration.neg2_log_likelihood() + k * math.log(n)))
     alts.sort(key=lambda a: a.bic)
     best = alts[0]
     tied = tuple(a.effect for a in alts if a.bic - best.bic < TIE_BIC)

@@ -181,6 +181,14 @@ class Calibration:
                 out.setdefault(name, {})[lv] = float(v)
         return out
 
+    def neg2_log_likelihood(self) -> float:
+        """Gaussian -2 log-likelihood of the fit, ``chi2 + sum(ln sigma_i^2)`` (constant
+        dropped): what compares fits whose rows carry different uncertainties. Each fit
+        weighs its rows by its own seed scatter, so where the runs scatter widely (grains
+        so cohesive the bed sticks and breaks away) chi-square alone is small however far
+        the angles lie."""
+        return float(self.chi2 + np.sum(np.log(self.sigma_total ** 2)))
+
     def at_bound(self) -> np.ndarray:
         """Boolean per calibrated value: on a bound, with the residual pushing it further
         out (chi-square would fall beyond the bound: ``J^T W^2 r`` points outward), so it

@@ -70,8 +70,9 @@ class HiddenResult:
     #: per-level candidates an "unexplained" diagnosis suggests trying
     #: (:attr:`labkit.validation.diagnose.Diagnosis.suggested`)
     suggested: tuple = ()
-    #: where the diagnosis said its ranking is not evidence (:attr:`Diagnosis.unreached`):
-    #: the effects the re-fit comparison could not tell from its best, best first
+    #: where the diagnosis said its ranking is not evidence (:attr:`Diagnosis.unreached`:
+    #: every candidate) or its first candidate is confusable (it and its partners): the
+    #: re-fits' best and those not told from it, best first
     #: (:func:`labkit.validation.compare.compare_effects`, ``labkit validate --compare``)
     compared: tuple = ()
     noise_floor_deg: float | None = None
@@ -152,12 +153,14 @@ def run_hidden(predict, model: ModelFile, design: pd.DataFrame, case: HiddenCase
                noise_deg=noise_deg, rmse_before=rmse0, model_sd_deg=model_sd,
                follows=d.follows["covariate"] if d.follows else None,
                suggested=tuple(d.suggested))
-    if d.unreached:
-        # what the verdict tells the user to do: re-fit with each candidate and compare
+    # what the verdict tells the user to do where its ranking is not evidence, or where
+    # the first candidate is confusable with others: re-fit with each and compare
+    names = ([c.name for c in d.ranking] if d.unreached else
+             [first, *conf] if d.verdict in ("effect", "partly explained") and conf else [])
+    if len(names) > 1:
         from labkit.validation.compare import compare_effects
 
-        comp = compare_effects(predict, model, table, [c.name for c in d.ranking],
-                               starts=d.strengths(),
+        comp = compare_effects(predict, model, table, names, starts=d.strengths(),
                                warm=res.calibration.warm_start_values(), seeds=seeds,
                                max_iter=after_iter)
         out["compared"] = comp.tied

@@ -204,11 +204,12 @@ def run_randomized(predict, world: World, n_cases: int, *, seed: int = 0,
                "suggested": ",".join(res.suggested),
                "right_suggested": truth is not None and named is None and
                truth in res.suggested,
-               # where the verdict says its ranking is not evidence: the re-fits it asks
-               # for (labkit validate --compare), the best and those tied with it
+               # where the ranking is not evidence or the first is confusable: the re-fits
+               # compared (labkit validate --compare), the best and those tied with it
                "compared": ",".join(res.compared),
-               "right_compared": truth is not None and named is None and
-               truth in res.compared,
+               "right_compared": truth is not None and truth in res.compared,
+               "compared_best_right": truth is not None and bool(res.compared) and
+               res.compared[0] == truth,
                "strength_fitted": _fmt(fitted), "truth_value": _fmt(case.truth_value),
                "strength_ok": strength_ok, "truth_in_95ci": covered,
                "rmse_before": res.rmse_before,
@@ -257,9 +258,17 @@ def summarize(results: pd.DataFrame, *, noise_deg: float = 0.5) -> dict:
     # named by the verdict, or suggested by an "unexplained" one: what the study's loop adds
     sugg = float((big["right_named"] | big["right_suggested"]).mean()) \
         if len(big) and "right_suggested" in big else math.nan
-    # ... or among the best re-fits of the comparison an "unexplained" verdict asks for
-    comp = float((big["right_named"] | big["right_suggested"] | big["right_compared"]).mean()) \
-        if len(big) and "right_compared" in big else math.nan
+    # what the user holds after the re-fits the verdict asks for: where they were compared,
+    # the truth best or not told from the best; elsewhere, named or suggested
+    if len(big) and "right_compared" in big:
+        ran = big["compared"].astype(str).str.len() > 0
+        comp = float(((ran & big["right_compared"])
+                      | (~ran & (big["right_named"] | big["right_suggested"]))).mean())
+        comp_best = float(big.loc[ran, "compared_best_right"].mean()) if ran.any() \
+            else math.nan
+        comp_n = int(ran.sum())
+    else:
+        comp, comp_best, comp_n = math.nan, math.nan, 0
     cov = big["truth_in_95ci"].dropna()
     coverage = float(cov.astype(bool).mean()) if len(cov) else math.nan
     ratio = results["rmse_after_over_noise"].dropna().astype(float)
@@ -270,7 +279,8 @@ def summarize(results: pd.DataFrame, *, noise_deg: float = 0.5) -> dict:
         "wrong_strong_rate": wrong,
         "right_first_rate": right, "right_named_rate": named,
         "right_named_or_suggested_rate": sugg,
-        "right_named_suggested_or_compared_rate": comp,
+        "right_after_compare_rate": comp,
+        "compared_cases": comp_n, "compared_best_right_rate": comp_best,
         "strength_within_30pct_rate": strength,
         "truth_in_95ci_rate": coverage,
         "rmse_after_over_noise_median": float(ratio.median()) if len(ratio) else math.nan,

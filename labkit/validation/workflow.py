@@ -207,10 +207,7 @@ def second_start(predict: Predictor, model: ModelFile, table: MeasurementTable,
         return ", ".join(f"{k}={v:.4g}" for k, v in m.start_values().items()
                          if not isinstance(v, dict) and k in restart)
 
-    def nll(c):
-        return c.chi2 + float(np.sum(np.log(c.sigma_total ** 2)))
-
-    gain = nll(cal) - nll(cal2)
+    gain = cal.neg2_log_likelihood() - cal2.neg2_log_likelihood()
     keep, other = (cal2, cal) if gain > 0 else (cal, cal2)
     note = (f"the fit from {where(model)} ended at chi2 {cal.chi2:.1f} unconverged; a second "
             f"fit from {where(alt)} ended at chi2 {cal2.chi2:.1f}, -2 log-likelihood "

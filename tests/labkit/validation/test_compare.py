@@ -27,8 +27,9 @@ def test_a_tie_on_a_confounded_design_is_separated_by_the_proposed_rows():
     model = ModelFile.from_dict(MODEL)
     comp = compare_effects(toy_predict, model, table, ["rolling_resistance", "cohesion"])
     a, b = comp.alternatives
-    # friction and the effect's strength: k = 2 on n = 8 rows
-    assert a.bic == pytest.approx(a.chi2 + 2 * math.log(8))
+    # -2 ln L = chi2 + sum ln sigma^2, and k = 2 (friction, the strength) on n = 8 rows
+    ln_s2 = sum(math.log(s * s) for s in a.validation.calibration.sigma_total)
+    assert a.bic == pytest.approx(a.chi2 + ln_s2 + 2 * math.log(8))
     assert b.bic - a.bic < TIE_BIC and set(comp.tied) == {"rolling_resistance", "cohesion"}
     assert comp.pairs() == [(comp.best, next(t for t in comp.tied if t != comp.best))]
     fits = comp.fits()
