@@ -225,11 +225,16 @@ class Confusion:
     separate_by: tuple
 
     def advice(self) -> str:
+        # the re-fits tell more than the straight lines: on the randomized drum benchmark
+        # (seeds 9-10) the comparison's best was the truth in 8 of 8 cases, three of them
+        # where the verdict had named the partner (benchmarks/README.md, session 25)
+        refit = f"; labkit validate --compare {self.a},{self.b} re-fits each and ranks them"
         if self.separate_by:
             return (f"{self.a} and {self.b} move the angles alike here (cos {self.cosine:.2f});"
-                    f" tests varying {', '.join(self.separate_by)} would separate them")
+                    f" tests varying {', '.join(self.separate_by)} would separate them"
+                    + refit)
         return (f"{self.a} and {self.b} move the angles alike here (cos {self.cosine:.2f}); "
-                "no condition known to separate them")
+                "no condition known to separate them" + refit)
 
 
 @dataclass(frozen=True)
