@@ -631,7 +631,6 @@ class Simulation:
                 self._chooser = ThreadChooser(self.threads)
             else:
                 self._chooser.restart()
-        if self.threads > 1:
             load = os.getloadavg()[0] if hasattr(os, "getloadavg") else 0.0
             if load > (os.cpu_count() or 1):
                 warnings.warn(

@@ -46,18 +46,12 @@ def run(args) -> int:
     d = result.diagnosis
     proposals = []
     if args.next_tests:
-        from labkit.validation.nexttest import propose_tests
+        from labkit.validation.nexttest import proposals_table, propose_tests
 
         proposals = propose_tests(predict, model, table, result.calibration, d,
                                   seeds=seeds, n_best=args.next_tests)
         if proposals:
-            import pandas as pd
-
-            write_csv(out / "next_tests.csv", pd.DataFrame(
-                [{**t.conditions, "pair": " vs ".join(t.pair),
-                  **{f"angle_{k}_deg": v for k, v in t.angles_deg.items()},
-                  "difference_deg": t.difference_deg, "sd_deg": t.sd_deg, "gain": t.gain}
-                 for t in proposals]))
+            write_csv(out / "next_tests.csv", proposals_table(proposals))
     # the diagnosis is a step of the history too (its fitted strengths are where
     # ``labkit validate --with EFFECT --out`` the same folder starts the effect)
     from labkit.validation.history import history_step, record_step, table_hash

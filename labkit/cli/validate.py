@@ -121,7 +121,7 @@ def run(args) -> int:
     from labkit.validation.history import history_step, load_history, record_step, table_hash
     from labkit.validation.modelfile import write_model
     from labkit.validation.report import write_report
-    from labkit.validation.workflow import add_effects, validate
+    from labkit.validation.workflow import validate, with_added
 
     table, model = load_inputs(args)
     out = out_dir(args)
@@ -135,14 +135,12 @@ def run(args) -> int:
     for s in previous:
         starts.update(s.get("strengths", {}))
         warm.update(s.get("start_values", {}))
-    model = add_effects(model, effects, starts)
+    # restart: the model file's own starts, where a second fit starts if the warm one does
+    # not converge (workflow.second_start)
+    model, restart = with_added(model, effects, starts, warm)
     # a model file written by an earlier step (model_used.toml) already lists its added
     # effects: the step is named by all of them
     effects = list(model.added)
-    # the model file's own starts: where a second fit starts if the warm one does not
-    # converge (workflow.second_start)
-    restart = model.start_values()
-    model = model.with_start(warm)
     predict = make_predictor(args)
     if args.compare:
         return _compare(args, predict, model, table, out, starts, warm)
@@ -169,11 +167,9 @@ def run(args) -> int:
 
 def _compare(args, predict, model, table, out, starts, warm) -> int:
     """``--compare``: each effect re-fitted alone, the fits ranked, next tests where tied."""
-    import pandas as pd
-
     from labkit.fileio import write_csv, write_json
     from labkit.validation.compare import compare_effects
-    from labkit.validation.nexttest import propose_tests
+    from labkit.validation.nexttest import proposals_table, propose_tests
 
     names = _effects(args.compare)
     if args.next_tests < 0:
@@ -183,21 +179,18 @@ def _compare(args, predict, model, table, out, starts, warm) -> int:
             raise InputError(f"--compare {n}: already switched on (--with or the model "
                              "file); compare effects not yet added", field="--compare")
         model.candidate(n)              # an unknown name: exit 2 before any run
+    seeds = _seeds(args.seeds)
     comp = compare_effects(predict, model, table, names, starts=starts, warm=warm,
-                           seeds=_seeds(args.seeds), max_iter=args.max_iter)
+                           seeds=seeds, max_iter=args.max_iter)
     proposals = []
     if args.next_tests and comp.pairs():
         best = comp.alternatives[0].validation
         proposals = propose_tests(predict, model, table, best.calibration, None,
                                   pairs=comp.pairs(), fits=comp.fits(),
-                                  seeds=_seeds(args.seeds), n_best=args.next_tests)
+                                  seeds=seeds, n_best=args.next_tests)
     write_csv(out / "compare.csv", comp.table())
     if proposals:
-        write_csv(out / "next_tests.csv", pd.DataFrame(
-            [{**t.conditions, "pair": " vs ".join(t.pair),
-              **{f"angle_{k}_deg": v for k, v in t.angles_deg.items()},
-              "difference_deg": t.difference_deg, "sd_deg": t.sd_deg, "gain": t.gain}
-             for t in proposals]))
+        write_csv(out / "next_tests.csv", proposals_table(proposals))
     doc = {**comp.to_dict(), "next_tests": [t.to_dict() for t in proposals]}
     write_json(out / "compare.json", doc)
     if args.json:

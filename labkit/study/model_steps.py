@@ -299,8 +299,9 @@ def _validation(ctx, upstream, workdir, diagnose: bool, exclude=(), *, effects=(
     previous step left (the path ``labkit validate --with`` takes)."""
     import pandas as pd
 
-    from labkit.validation import ModelFile, add_effects, read_measurements, validate, write_model
+    from labkit.validation import ModelFile, read_measurements, validate, write_model
     from labkit.validation.engine import dem_predictor
+    from labkit.validation.workflow import with_added
 
     cal = upstream["calibrate"]
     sands = [s for s in cal if s in upstream.get("sieve", {}) and s in upstream.get("gs", {})]
@@ -332,11 +333,9 @@ def _validation(ctx, upstream, workdir, diagnose: bool, exclude=(), *, effects=(
     model = ModelFile.from_dict(study_model(ctx, upstream, sands), source="study model")
     restart = None
     if effects:
-        model = add_effects(model, effects, starts)
-        # the study model's own starts: where a second fit starts if the warm one does not
-        # converge (workflow.second_start)
-        restart = model.start_values()
-        model = model.with_start(warm or {})
+        # restart: the study model's own starts, where a second fit starts if the warm one
+        # does not converge (workflow.second_start)
+        model, restart = with_added(model, effects, starts, warm)
     write_model(model, workdir / "model.toml")
     predict = dem_predictor(store=ctx.store, scheduler=ctx.scheduler, progress=True)
     res = validate(predict, model, table, run_diagnosis=diagnose,

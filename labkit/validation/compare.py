@@ -34,10 +34,10 @@ import pandas as pd
 from scipy import stats
 
 from labkit.errors import InputError
-from labkit.validation.fit import Predictor, metrics
+from labkit.validation.fit import Predictor
 from labkit.validation.measurements import MeasurementTable
 from labkit.validation.modelfile import ModelFile
-from labkit.validation.workflow import Validation, add_effects, validate
+from labkit.validation.workflow import Validation, validate, with_added
 
 __all__ = ["Alternative", "Comparison", "compare_effects", "TIE_BIC"]
 
@@ -78,13 +78,13 @@ class Alternative:
                 if lab == self.param or lab.startswith(self.param + "[")}
 
     def row(self) -> dict:
-        s = self.validation.summary()
+        v, c = self.validation, self.validation.calibration
         return {"effect": self.effect, "chi2": self.chi2, "dof": self.dof,
-                "p_value": self.p_value, "bic": self.bic, "rmse_deg": s["rmse_deg"],
-                "bias_deg": s["bias_deg"], "converged": s["converged"],
-                "strength": "; ".join(f"{k} = {v:.4g} +- {e:.2g}"
-                                      for k, (v, e) in self.strength().items()),
-                "parameters": "; ".join(f"{k} = {v:.4g}" for k, v in s["parameters"].items())}
+                "p_value": self.p_value, "bic": self.bic, "rmse_deg": v.metrics["rmse_deg"],
+                "bias_deg": v.metrics["bias_deg"], "converged": c.converged,
+                "strength": "; ".join(f"{k} = {x:.4g} +- {e:.2g}"
+                                      for k, (x, e) in self.strength().items()),
+                "parameters": "; ".join(f"{k} = {x:.4g}" for k, x in c.params.items())}
 
 
 @dataclass(frozen=True)
@@ -147,10 +147,7 @@ def compare_effects(predict: Predictor, model: ModelFile, table: MeasurementTabl
     alts = []
     n = len(table.y)
     for name in names:
-        m = add_effects(model, [name], starts)
-        restart = m.start_values()
-        if warm:
-            m = m.with_start(warm)
+        m, restart = with_added(model, [name], starts, warm)
         v = validate(predict, m, table, seeds=seeds, max_iter=max_iter,
                      run_diagnosis=False, restart=restart)
         k = len(v.calibration.labels)
@@ -160,8 +157,7 @@ def compare_effects(predict: Predictor, model: ModelFile, table: MeasurementTabl
     best = alts[0]
     tied = tuple(a.effect for a in alts if a.bic - best.bic < TIE_BIC)
     parts = [f"{a.effect} chi2 {a.chi2:.1f} on {a.dof} dof (p = {a.p_value:.2g}, RMSE "
-             f"{metrics(table.y, a.validation.calibration.predicted)['rmse_deg']:.2f} deg)"
-             for a in alts]
+             f"{a.validation.metrics['rmse_deg']:.2f} deg)" for a in alts]
     msg = "re-fitted with each: " + "; ".join(parts)
     if len(tied) > 1:
         others = ", ".join(t for t in tied if t != best.effect)

@@ -23,7 +23,7 @@ from labkit.validation.fit import metrics
 from labkit.validation.measurements import MeasurementTable
 from labkit.validation.modelfile import ModelFile
 from labkit.validation.synth import synthesize
-from labkit.validation.workflow import add_effects, validate
+from labkit.validation.workflow import validate, with_added
 
 __all__ = ["HiddenCase", "HiddenResult", "run_hidden", "STRENGTH_TOLERANCE",
            "RMSE_FACTOR", "standard_design", "standard_model", "standard_truth",
@@ -177,9 +177,8 @@ def run_hidden(predict, model: ModelFile, design: pd.DataFrame, case: HiddenCase
             failures.append(f"verdict {d.verdict!r}")
         cr = d.result(case.hidden)
         diag = d.strengths()[case.hidden]
-        m2 = add_effects(model, [case.hidden], {case.hidden: diag})
-        restart = m2.start_values()
-        m2 = m2.with_start(res.calibration.warm_start_values())
+        m2, restart = with_added(model, [case.hidden], {case.hidden: diag},
+                                 res.calibration.warm_start_values())
         after = validate(predict, m2, table, seeds=seeds, max_iter=after_iter,
                          run_diagnosis=False, restart=restart)
         p = after.calibration.params

@@ -29,7 +29,8 @@ from labkit.validation.fit import Calibration, Predictor
 from labkit.validation.measurements import MeasurementTable
 from labkit.validation.modelfile import ModelFile
 
-__all__ = ["TestProposal", "propose_tests", "pairs_to_separate", "MAX_LEVELS", "MIN_GAIN"]
+__all__ = ["TestProposal", "propose_tests", "proposals_table", "pairs_to_separate",
+           "MAX_LEVELS", "MIN_GAIN"]
 
 #: A numeric column with more distinct values than this contributes its minimum, median
 #: and maximum to the candidate conditions, not every value.
@@ -68,6 +69,15 @@ class TestProposal:
         return {"conditions": self.conditions, "pair": list(self.pair),
                 "angles_deg": self.angles_deg, "difference_deg": self.difference_deg,
                 "sd_deg": self.sd_deg, "gain": self.gain}
+
+
+def proposals_table(proposals: Sequence[TestProposal]) -> pd.DataFrame:
+    """One row per proposal: its conditions, the pair, each effect's angle there (deg), the
+    difference and its sd (deg), and the expected gain (``next_tests.csv``)."""
+    return pd.DataFrame([{**t.conditions, "pair": " vs ".join(t.pair),
+                          **{f"angle_{k}_deg": v for k, v in t.angles_deg.items()},
+                          "difference_deg": t.difference_deg, "sd_deg": t.sd_deg,
+                          "gain": t.gain} for t in proposals])
 
 
 def pairs_to_separate(diagnosis: Diagnosis) -> list[tuple[str, str]]:

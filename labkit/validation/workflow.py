@@ -18,8 +18,8 @@ from labkit.validation.linesearch import refine_signatures
 from labkit.validation.measurements import MeasurementTable
 from labkit.validation.modelfile import ModelFile
 
-__all__ = ["Validation", "validate", "DISAGREE_K", "add_effects", "EffectLoop", "effect_loop",
-           "second_start"]
+__all__ = ["Validation", "validate", "DISAGREE_K", "add_effects", "with_added", "EffectLoop",
+           "effect_loop", "second_start"]
 
 #: A row disagrees when |measured - predicted| exceeds this many combined standard
 #: uncertainties (measurement sd and the standard error of the seed mean): 2 ~ 95 %.
@@ -79,6 +79,17 @@ def add_effects(model: ModelFile, names: Sequence[str], starts: dict | None = No
     return model
 
 
+def with_added(model: ModelFile, names: Sequence[str], starts: dict | None = None,
+               warm: dict | None = None) -> tuple[ModelFile, dict]:
+    """The path of ``labkit validate --with``: ``model`` with candidates ``names`` switched
+    on (:func:`add_effects`) and every calibrated value starting at ``warm`` (a previous
+    step's :meth:`Calibration.warm_start_values`), and the model file's own starts, where
+    a second fit starts when the warm one does not converge (``validate(restart=...)``)."""
+    model = add_effects(model, names, starts)
+    restart = model.start_values()
+    return model.with_start(warm or {}), restart
+
+
 #: Most Gauss-Newton steps of a calibration on the users' path (``labkit validate`` and
 #: ``labkit diagnose --max-iter``); the randomized benchmark takes the same by default.
 MAX_ITER = 6
@@ -119,7 +130,8 @@ def validate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
         sigs = measure_signatures(predict, model, table, cal, seeds=seeds, theta=at)
         # a parameter stuck on a bound by the residual cannot absorb a signature along its
         # sensitivity, so it is left out of the projection
-        jac = cal.jacobian[:, ~cal.at_bound()]
+        stuck = cal.at_bound()
+        jac = cal.jacobian[:, ~stuck]
         conditions = table.conditions()
         diag = diagnose(cal.residual, cal.sigma_total, jac, sigs, conditions)
         for _ in range(REFINE_ROUNDS if refine else 0):
@@ -132,21 +144,21 @@ def validate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
                 break
             sigs = sigs2
             diag = diagnose(cal.residual, cal.sigma_total, jac, sigs, conditions)
-        diag = _note_bounds(diag, cal)
+        diag = _note_bounds(diag, cal, stuck)
     return Validation(table=table, model=model, calibration=cal,
                       metrics=metrics(table.y, cal.predicted), diagnosis=diag,
                       signatures=tuple(sigs), effects=tuple(model.added))
 
 
-def _note_bounds(diag: Diagnosis, cal: Calibration) -> Diagnosis:
+def _note_bounds(diag: Diagnosis, cal: Calibration, stuck: np.ndarray) -> Diagnosis:
     """The diagnosis with a note for each calibrated value left on a bound with the residual
     pushing it further (:meth:`Calibration.at_bound`), recorded in ``Diagnosis.bound``.
 
     Such a value was not projected out, so whatever the candidates explain includes what the
     parameter beyond its bound would have: in the analytic toy, friction bounded at 0.6
     against a truth of 0.9 and no effect, the verdict read "partly explained: cohesion, 71 %".
-    A lab whose bound is a convention rather than physics should widen it first."""
-    stuck = cal.at_bound()
+    A lab whose bound is a convention rather than physics should widen it first. ``stuck``
+    is ``cal.at_bound()``."""
     if not stuck.any():
         return diag
     labels = cal.param.labels
