@@ -121,7 +121,7 @@ def run(args) -> int:
     from labkit.validation.history import history_step, load_history, record_step, table_hash
     from labkit.validation.modelfile import write_model
     from labkit.validation.report import write_report
-    from labkit.validation.workflow import validate, with_added
+    from labkit.validation.workflow import add_effects, validate, with_added
 
     table, model = load_inputs(args)
     out = out_dir(args)
@@ -137,13 +137,15 @@ def run(args) -> int:
         warm.update(s.get("start_values", {}))
     # restart: the model file's own starts, where a second fit starts if the warm one does
     # not converge (workflow.second_start)
+    unwarmed = add_effects(model, effects, starts)
     model, restart = with_added(model, effects, starts, warm)
     # a model file written by an earlier step (model_used.toml) already lists its added
     # effects: the step is named by all of them
     effects = list(model.added)
     predict = make_predictor(args)
     if args.compare:
-        return _compare(args, predict, model, table, out, starts, warm)
+        # each alternative warms itself, so that its restart is the model file's starts
+        return _compare(args, predict, unwarmed, table, out, starts, warm)
     result = validate(predict, model, table, run_diagnosis=not args.no_diagnose,
                       seeds=_seeds(args.seeds), max_iter=args.max_iter, restart=restart)
     summ = result.summary()

@@ -256,3 +256,38 @@ def test_validate_compare_ranks_refits_and_says_when_the_tests_cannot_tell(files
                  "--with", "cohesion", "--compare", "rolling_resistance,cohesion",
                  "--out", str(d / "c1")]) == 2
     assert "already switched on" in capsys.readouterr().err
+
+
+def test_validate_compare_restarts_each_refit_from_the_model_files_starts(files, capsys,
+                                                                          monkeypatch):
+    # after a base step the history holds friction's fitted value (friction alone absorbs
+    # the rolling resistance: about 1.08 against the file's start 0.5): each alternative
+    # starts there, and its second start (restart) is the file's 0.5 and the effect's
+    # probe, not the warm values again
+    import labkit.validation.compare as compare_mod
+
+    d = files
+    assert main(["synth", "measurements", "--truth", str(d / "truth.toml"), "--design",
+                 str(d / "design.csv"), "--noise", "0.5", "--out", str(d / "m.csv")]) == 0
+    assert main(["validate", str(d / "m.csv"), "--model", str(d / "model.toml"),
+                 "--no-diagnose", "--out", str(d / "o")]) == 0
+    steps = json.loads((d / "o" / "history.json").read_text())["steps"]
+    warm = steps[-1]["start_values"]["friction"]
+    seen = {}
+    real = compare_mod.validate
+
+    def spy(predict, model, table, **kw):
+        name = model.added[-1]
+        seen[name] = (model.start_values(), kw["restart"])
+        return real(predict, model, table, **kw)
+
+    monkeypatch.setattr(compare_mod, "validate", spy)
+    capsys.readouterr()
+    assert main(["validate", str(d / "m.csv"), "--model", str(d / "model.toml"),
+                 "--compare", "rolling_resistance,cohesion", "--out", str(d / "o")]) == 0
+    assert set(seen) == {"rolling_resistance", "cohesion"}
+    for name, probe in (("rolling_resistance", 0.05), ("cohesion", 0.2)):
+        start, restart = seen[name]
+        assert restart["friction"] == 0.5                    # the file's start
+        assert start["friction"] == warm and warm > 0.9
+        assert list(restart.values())[-1] == probe
