@@ -78,6 +78,18 @@ def verdict_text(diagnosis) -> str:
     return m if m.startswith(diagnosis.verdict) else f"{diagnosis.verdict}: {m}"
 
 
+def comparison_record(comp) -> dict | None:
+    """What the report shows of a comparison of re-fits (None: none was run): its
+    message, best, the fits not told from it and one row per alternative."""
+    if comp is None:
+        return None
+    rows = [{"effect": r["effect"], "delta_bic": float(r["delta_bic"]),
+             "chi2": float(r["chi2"]), "dof": int(r["dof"]), "rmse_deg": float(r["rmse_deg"]),
+             "strength": r["strength"]} for r in comp.table().to_dict(orient="records")]
+    return {"message": comp.message, "best": comp.best, "tied": list(comp.tied),
+            "alternatives": rows}
+
+
 def _effect_run(ctx, target, upstream, workdir):
     from labkit.study.model_steps import (
         _settings,
@@ -96,15 +108,29 @@ def _effect_run(ctx, target, upstream, workdir):
     max_iter = _settings(ctx)["refit_iter"]
     runs = [predict.stats().get("runs_new", 0)]
 
+    pending = [0]            # a comparison's runs count towards the step it chose
+
     def refit(effects, starts, warm):
         sub = workdir / ("step_" + "_".join(effects))
         sub.mkdir(parents=True, exist_ok=True)
         res, pr, _ = _validation_robust(ctx, upstream, sub, diagnose=True, effects=effects,
                                         starts=starts, warm=warm, max_iter=max_iter)
-        runs.append(pr.stats().get("runs_new", 0))
+        runs.append(pr.stats().get("runs_new", 0) + pending[0])
+        pending[0] = 0
         return res
 
-    loop = effect_loop(refit, first, max_effects=ctx.study.model.max_effects)
+    def compare(effects, names, starts, warm):
+        # the diagnosis's first candidate is confusable with others, or its ranking is no
+        # evidence: each is re-fitted alone and the best fit is the one added
+        sub = workdir / ("compare_" + "_".join((*effects, *names)))
+        sub.mkdir(parents=True, exist_ok=True)
+        comp, pr, _ = _validation_robust(ctx, upstream, sub, diagnose=False, effects=effects,
+                                         starts=starts, warm=warm, max_iter=max_iter,
+                                         compare=names)
+        pending[0] += pr.stats().get("runs_new", 0)
+        return comp
+
+    loop = effect_loop(refit, first, max_effects=ctx.study.model.max_effects, compare=compare)
     history = []
     for k, res in enumerate((first, *loop.steps)):
         summ, cal, d = res.summary(), res.calibration, res.diagnosis
@@ -114,11 +140,16 @@ def _effect_run(ctx, target, upstream, workdir):
         rec.update(iterations=cal.iterations, converged=bool(cal.converged),
                    chi2_path=[float(x) for x in cal.chi2_path], warnings=list(cal.warnings),
                    note=None if cal.converged or k == 0 else
-                   f"re-calibration stopped after {cal.iterations} step(s) unconverged")
+                   f"re-calibration stopped after {cal.iterations} step(s) unconverged",
+                   compared=comparison_record(loop.comparisons[k - 1]) if k else None)
         history.append(rec)
     rows_after = prediction_rows(loop.steps[-1], upstream) if loop.steps else val["rows"]
     figures = _figures(ctx, workdir, history, val.get("rows", []), rows_after)
+    # a comparison that stopped the loop (no re-fit beat the model without it)
+    last_cmp = (comparison_record(loop.comparisons[-1])
+                if len(loop.comparisons) > len(loop.steps) else None)
     return {"history": history, "added": list(loop.effects), "stopped": loop.stopped,
+            "stopped_comparison": last_cmp,
             "rows_before": val.get("rows", []), "rows_after": rows_after,
             "final": history[-1], "max_effects": ctx.study.model.max_effects,
             "figures": figures}

@@ -292,16 +292,20 @@ def study_model(ctx, upstream, sands) -> dict:
 
 
 def _validation(ctx, upstream, workdir, diagnose: bool, exclude=(), *, effects=(),
-                starts=None, warm=None, max_iter=None):
+                starts=None, warm=None, max_iter=None, compare=()):
     """Calibrate the study's model on its measurements (and diagnose it): the base model,
     or with ``effects`` switched on, each starting at ``starts[name]`` and every other
     calibrated parameter at ``warm`` (name -> value or {label: value}), the values the
-    previous step left (the path ``labkit validate --with`` takes)."""
+    previous step left (the path ``labkit validate --with`` takes). With ``compare``
+    (candidate names), each of them re-fitted alone on top of ``effects`` instead
+    (:func:`labkit.validation.compare.compare_effects`, ``labkit validate --compare``),
+    and the :class:`~labkit.validation.compare.Comparison` returned."""
     import pandas as pd
 
     from labkit.validation import ModelFile, read_measurements, validate, write_model
+    from labkit.validation.compare import compare_effects
     from labkit.validation.engine import dem_predictor
-    from labkit.validation.workflow import with_added
+    from labkit.validation.workflow import add_effects, with_added
 
     cal = upstream["calibrate"]
     sands = [s for s in cal if s in upstream.get("sieve", {}) and s in upstream.get("gs", {})]
@@ -331,6 +335,13 @@ def _validation(ctx, upstream, workdir, diagnose: bool, exclude=(), *, effects=(
     mpath = write_csv(workdir / "measurements.csv", meas)
     table = read_measurements(mpath, repeatability_deg=ctx.study.repeatability_deg)
     model = ModelFile.from_dict(study_model(ctx, upstream, sands), source="study model")
+    if compare:
+        predict = dem_predictor(store=ctx.store, scheduler=ctx.scheduler, progress=True)
+        # each alternative warms itself: its second start is the study model's own
+        comp = compare_effects(predict, add_effects(model, effects, starts), table, compare,
+                               starts=starts, warm=warm,
+                               max_iter=max_iter or _settings(ctx)["max_iter"])
+        return comp, predict, left_out
     restart = None
     if effects:
         # restart: the study model's own starts, where a second fit starts if the warm one

@@ -570,12 +570,28 @@ def _loop_section(d, out) -> str:
                      _num(h.get("runs"), 0), params, _e(h.get("verdict") or ""),
                      _e(h.get("note") or "")])
     stop = d.get("stopped")
+    comps = [(h.get("label"), h["compared"]) for h in d.get("history", [])
+             if h.get("compared")]
+    if d.get("stopped_comparison"):
+        comps.append(("(not added)", d["stopped_comparison"]))
     return ("<h2 id=\"effect\">The effect loop: add what the diagnosis names, re-calibrate"
             "</h2>"
             + (f"<p>Stopped: {_e(stop)}.</p>" if stop else "")
             + _table(["step", "RMSE deg", "bias deg", "chi2 / dof", "new DEM runs",
                       "calibrated values (95 % interval)", "verdict", "note"], rows)
+            + "".join(_comparison_html(label, c) for label, c in comps)
             + _file_figures(d, out))
+
+
+def _comparison_html(label, c: dict) -> str:
+    """A comparison of re-fits the loop ran before a step (the diagnosis's first candidate
+    confusable with others, or its ranking no evidence): one row per alternative."""
+    rows = [[_e(a["effect"]), _num(a["delta_bic"], 1),
+             _num(a["chi2"], 1) + " / " + _num(a["dof"], 0), _num(a["rmse_deg"]),
+             _e(a["strength"])] for a in c.get("alternatives", [])]
+    return (f"<p>Before step {_e(label)}, each candidate re-fitted alone and compared: "
+            f"{_e(c.get('message', ''))}.</p>"
+            + _table(["effect", "delta-BIC", "chi2 / dof", "RMSE deg", "strength"], rows))
 
 
 #: What the quick preset's angles are and are not (measured, benchmarks/README.md).
@@ -658,6 +674,14 @@ def _summary_section(ok, preset: str) -> str:
                      f"{_num(val.get('rmse_deg'))} deg, bias {_num(val.get('bias_deg'))} deg.")
     if diag:
         lines.append(f"Diagnosis: {_e(diag.get('verdict', ''))}.")
+    for h in (loop or {}).get("history", []):
+        c = h.get("compared")
+        if c:
+            others = [t for t in c.get("tied", []) if t != c.get("best")]
+            lines.append(f"Before step {_e(h.get('label'))}, the candidates were re-fitted "
+                         f"alone and compared: {_e(c.get('best'))} fits best"
+                         + (f", not told apart from {_e(', '.join(others))} by these tests"
+                            if others else "") + " (the effect loop's section).")
     if loop and added:
         vals = _values_text(final)
         lines.append(f"Added {_e(', '.join(added))} and re-calibrated: RMSE "

@@ -39,7 +39,7 @@ from labkit.validation.measurements import MeasurementTable
 from labkit.validation.modelfile import ModelFile
 from labkit.validation.workflow import Validation, validate, with_added
 
-__all__ = ["Alternative", "Comparison", "compare_effects", "TIE_BIC"]
+__all__ = ["Alternative", "Comparison", "compare_effects", "TIE_BIC", "bic"]
 
 #: BIC difference below which two fits are not told apart: 2 ln(Bayes factor) < 2, "not
 #: worth more than a bare mention" (Kass & Raftery 1995, the scale the diagnosis's
@@ -55,6 +55,8 @@ class Alternative:
     param: str
     validation: Validation
     bic: float
+    #: the strength without the effect (a number, or the calibrated value it equals)
+    off: float | str = 0.0
 
     @property
     def chi2(self) -> float:
@@ -76,6 +78,22 @@ class Alternative:
         se = dict(zip(c.labels, c.se.tolist(), strict=True))
         return {lab: (float(v), float(se.get(lab, math.nan))) for lab, v in c.params.items()
                 if lab == self.param or lab.startswith(self.param + "[")}
+
+    def acts(self, z: float = 1.96) -> bool:
+        """Whether the fit shows the effect acting: some fitted strength more than ``z``
+        standard errors from its value without the effect (95 %). A fit that puts it at
+        "off" within its interval says the model fits as well without it (a base
+        calibration short of its minimum, that the re-fit's second start reached)."""
+        params = self.validation.calibration.params
+        for v, se in self.strength().values():
+            off = self.off
+            if isinstance(off, str):
+                if off not in params:
+                    return True     # off is a per-level value: not tested here
+                off = params[off]
+            if not (math.isfinite(se) and se > 0) or abs(v - float(off)) > z * se:
+                return True
+        return False
 
     def row(self) -> dict:
         v, c = self.validation, self.validation.calibration
@@ -121,6 +139,13 @@ class Comparison:
                 "alternatives": self.table().to_dict(orient="records")}
 
 
+def bic(cal) -> float:
+    """Bayesian information criterion of a calibration: -2 ln L (chi-square plus the sum
+    of ln sigma^2, :meth:`Calibration.neg2_log_likelihood`) + k ln n, with k calibrated
+    values and n rows."""
+    return cal.neg2_log_likelihood() + len(cal.labels) * math.log(len(cal.residual))
+
+
 def compare_effects(predict: Predictor, model: ModelFile, table: MeasurementTable,
                     effects: Sequence[str], *, starts: dict | None = None,
                     warm: dict | None = None, seeds: Sequence[int] | None = None,
@@ -145,14 +170,13 @@ def compare_effects(predict: Predictor, model: ModelFile, table: MeasurementTabl
     if len(names) < 2:
         raise InputError("compare needs at least two effects", field="--compare")
     alts = []
-    n = len(table.y)
     for name in names:
         m, restart = with_added(model, [name], starts, warm)
         v = validate(predict, m, table, seeds=seeds, max_iter=max_iter,
                      run_diagnosis=False, restart=restart)
-        k = len(v.calibration.labels)
-        alts.append(Alternative(effect=name, param=model.candidate(name).param, validation=v,
-                                bic=v.calibration.neg2_log_likelihood() + k * math.log(n)))
+        cand = model.candidate(name)
+        alts.append(Alternative(effect=name, param=cand.param, validation=v,
+                                bic=bic(v.calibration), off=cand.off))
     alts.sort(key=lambda a: a.bic)
     best = alts[0]
     tied = tuple(a.effect for a in alts if a.bic - best.bic < TIE_BIC)
@@ -167,6 +191,9 @@ def compare_effects(predict: Predictor, model: ModelFile, table: MeasurementTabl
     else:
         msg += (f". {best.effect} fits best, by delta-BIC {alts[1].bic - best.bic:.1f} over "
                 f"{alts[1].effect}")
+    if not best.acts():
+        msg += (f"; its strength is within its interval of the value without it: the model "
+                f"fits as well without {best.effect}")
     if best.p_value < 0.05:
         msg += (f"; even so its chi-square is above the noise (p = {best.p_value:.2g}): "
                 "something else remains")

@@ -23,7 +23,7 @@ from labkit.validation.fit import metrics
 from labkit.validation.measurements import MeasurementTable
 from labkit.validation.modelfile import ModelFile
 from labkit.validation.synth import synthesize
-from labkit.validation.workflow import validate, with_added
+from labkit.validation.workflow import to_compare, validate, with_added
 
 __all__ = ["HiddenCase", "HiddenResult", "run_hidden", "STRENGTH_TOLERANCE",
            "RMSE_FACTOR", "standard_design", "standard_model", "standard_truth",
@@ -155,8 +155,7 @@ def run_hidden(predict, model: ModelFile, design: pd.DataFrame, case: HiddenCase
                suggested=tuple(d.suggested))
     # what the verdict tells the user to do where its ranking is not evidence, or where
     # the first candidate is confusable with others: re-fit with each and compare
-    names = ([c.name for c in d.ranking] if d.unreached else
-             [first, *conf] if d.verdict in ("effect", "partly explained") and conf else [])
+    names = to_compare(d)
     if len(names) > 1:
         from labkit.validation.compare import compare_effects
 

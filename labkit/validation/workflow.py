@@ -19,7 +19,7 @@ from labkit.validation.measurements import MeasurementTable
 from labkit.validation.modelfile import ModelFile
 
 __all__ = ["Validation", "validate", "DISAGREE_K", "add_effects", "with_added", "EffectLoop",
-           "effect_loop", "second_start"]
+           "effect_loop", "second_start", "to_compare"]
 
 #: A row disagrees when |measured - predicted| exceeds this many combined standard
 #: uncertainties (measurement sd and the standard error of the seed mean): 2 ~ 95 %.
@@ -228,19 +228,36 @@ def second_start(predict: Predictor, model: ModelFile, table: MeasurementTable,
                    n_runs=keep.n_runs + other.n_runs)
 
 
+def to_compare(d: Diagnosis) -> list[str]:
+    """The candidates a verdict tells the user to re-fit one by one and compare (``labkit
+    validate --compare``): every candidate where the ranking is no evidence
+    (:attr:`Diagnosis.unreached`), the first with its confusable partners where an effect
+    is named; else none."""
+    if d.unreached:
+        return [c.name for c in d.ranking]
+    first = d.ranking[0].name if d.ranking else None
+    conf = d.confusable_with(first) if first else []
+    if d.verdict in ("effect", "partly explained") and conf:
+        return [first, *conf]
+    return []
+
+
 @dataclass(frozen=True)
 class EffectLoop:
     """What :func:`effect_loop` did: ``steps`` holds one :class:`Validation` per effect
     added (in order, each with its own diagnosis), ``effects`` their names, ``stopped``
-    why the loop ended."""
+    why the loop ended, ``comparisons`` what the re-fits compared before each step chose
+    (one :class:`labkit.validation.compare.Comparison` or None per diagnosis acted on:
+    one per step, and one more where a comparison stopped the loop)."""
 
     steps: tuple[Validation, ...]
     effects: tuple[str, ...]
     stopped: str
+    comparisons: tuple = ()
 
 
 def effect_loop(refit: Callable[[tuple, dict, dict], Validation], first: Validation, *,
-                max_effects: int = 1) -> EffectLoop:
+                max_effects: int = 1, compare: Callable | None = None) -> EffectLoop:
     """Add the effect each diagnosis names, one at a time, re-calibrating after each.
 
     Parameters
@@ -254,6 +271,15 @@ def effect_loop(refit: Callable[[tuple, dict, dict], Validation], first: Validat
         The base model's validation, with its diagnosis.
     max_effects : int
         Most effects added.
+    compare : callable, optional
+        ``compare(effects, names, starts, warm) -> Comparison``: each of ``names`` re-fitted
+        alone on top of ``effects`` (:func:`labkit.validation.compare.compare_effects`).
+        Given, a diagnosis whose first candidate is confusable with others, or whose
+        ranking is no evidence (:func:`to_compare`), has the candidates re-fitted and the
+        best fit added: only if it shows the effect acting
+        (:meth:`~labkit.validation.compare.Alternative.acts`) and, where the ranking was no
+        evidence, beats the model without it by delta-BIC
+        :data:`~labkit.validation.compare.TIE_BIC`.
 
     An "unexplained" diagnosis that suggests a per-level candidate acting along the column
     the residual follows (:attr:`Diagnosis.suggested`) has that candidate tried. The loop
@@ -265,11 +291,39 @@ def effect_loop(refit: Callable[[tuple, dict, dict], Validation], first: Validat
         raise ValueError("effect_loop needs a validation with its diagnosis")
     steps: list[Validation] = []
     effects: list[str] = []
+    comparisons: list = []
     starts: dict = {}
     last = first
     while True:
         d = last.diagnosis
         name, how = (d.best, "names") if d is not None else (None, "")
+        warm = last.calibration.warm_start_values()
+        names = ([n for n in to_compare(d) if n not in effects]
+                 if compare is not None and d is not None else [])
+        comp = None
+        if len(names) > 1 and len(effects) < max_effects:
+            from labkit.validation.compare import TIE_BIC, bic
+
+            comp = compare(tuple(effects), names, d.strengths(), warm)
+            best = comp.alternatives[0]
+            if name is None:
+                # the ranking was no evidence: the best re-fit must earn its parameters
+                # against the model without it
+                base = bic(last.calibration)
+                if not best.bic < base - TIE_BIC:
+                    comparisons.append(comp)
+                    stopped = (f"the re-fits compared ({comp.message}); none beats the model "
+                               f"without it by delta-BIC {TIE_BIC:g} "
+                               f"({best.effect} {best.bic - base:+.1f})")
+                    break
+            if not best.acts():
+                comparisons.append(comp)
+                stopped = (f"the re-fits compared ({comp.message}); the best, {best.effect}, "
+                           "does not show the effect acting")
+                break
+            name, how = best.effect, "compares best with"
+            # the compared fit is where the step starts: its runs are the store's
+            warm = best.validation.calibration.warm_start_values()
         if d is not None and name is None:
             # "unexplained", yet a per-level candidate acts along the column the residual
             # follows: its straight line may have missed it, and a re-fit tells (the
@@ -288,12 +342,14 @@ def effect_loop(refit: Callable[[tuple, dict, dict], Validation], first: Validat
                        "effect(s)")
             break
         effects.append(name)
+        comparisons.append(comp)
         starts[name] = d.strengths()[name]
-        res = refit(tuple(effects), dict(starts), last.calibration.warm_start_values())
+        res = refit(tuple(effects), dict(starts), warm)
         steps.append(res)
         if not res.calibration.chi2 < last.calibration.chi2:
             stopped = (f"adding {name} did not lower the chi-square "
                        f"({last.calibration.chi2:.1f} -> {res.calibration.chi2:.1f})")
             break
         last = res
-    return EffectLoop(steps=tuple(steps), effects=tuple(effects), stopped=stopped)
+    return EffectLoop(steps=tuple(steps), effects=tuple(effects), stopped=stopped,
+                      comparisons=tuple(comparisons))

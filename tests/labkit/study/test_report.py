@@ -117,7 +117,14 @@ def test_summary_opens_the_page_with_the_loop_and_unidentifiable_values(study, t
              "parameter_se": {"friction[Sile]": 0.02, "effects.rolling_resistance.mu_r": 2.0},
              "parameter_bounds": {"friction[Sile]": [0.3, 1.0],
                                   "effects.rolling_resistance.mu_r": [0.0, 1.0]},
-             "verdict": "no effect needed: fits within the noise", "runs": 9}
+             "verdict": "no effect needed: fits within the noise", "runs": 9,
+             "compared": {"message": "re-fitted with each: ...", "best": "rolling_resistance",
+                          "tied": ["rolling_resistance", "cohesion"],
+                          "alternatives": [
+                              {"effect": "rolling_resistance", "delta_bic": 0.0, "chi2": 1.2,
+                               "dof": 0, "rmse_deg": 0.3, "strength": "mu_r = 0.1"},
+                              {"effect": "cohesion", "delta_bic": 1.4, "chi2": 2.6, "dof": 0,
+                               "rmse_deg": 0.5, "strength": "gamma = 0.01"}]}}
     row = by[("validate", "study")]["data"]["rows"][0]
     loop = {"history": [base, after], "added": ["rolling_resistance"],
             "stopped": "the diagnosis names no effect to add (no effect needed)",
@@ -138,6 +145,10 @@ def test_summary_opens_the_page_with_the_loop_and_unidentifiable_values(study, t
     # RMSE 0.8 -> 0.3 and the strength whose interval covers [0, 1] is not a number
     assert "RMSE 0.30 deg" in page
     assert "effects.rolling_resistance.mu_r = not identifiable in [0, 1]" in page
+    # the comparison the loop ran before the step: said in the summary, tabled in its section
+    assert ("Before step +rolling_resistance, the candidates were re-fitted alone and "
+            "compared: rolling_resistance fits best, not told apart from cohesion") in page
+    assert "cohesion</td><td>1.4</td><td>2.6 / 0</td><td>0.50</td>" in page
     assert "Stopped: the diagnosis names no effect to add (no effect needed)." in page
 
 

@@ -154,7 +154,15 @@ def test_whole_chain_cli_resume_and_browser(make_study, tmp_path):
     assert eff["history"][0]["label"] == "base"
     assert eff["history"][0]["rmse_deg"] == pytest.approx(val["rmse_deg"])
     assert len(eff["history"]) == 1 + len(eff["added"])
-    assert (diag["best"] is None) == (eff["added"] == [])
+    # or, where the diagnosis's ranking is no evidence (or its first candidate confusable),
+    # when the re-fits compared before the step found one that earns its parameters
+    compared = eff["history"][1].get("compared") if eff["added"] else None
+    assert (diag["best"] is None and compared is None) == (eff["added"] == [])
+    if eff["stopped"].startswith("the re-fits compared"):
+        assert eff["stopped_comparison"]["alternatives"]     # shown in the report
+    if compared:
+        assert compared["best"] == eff["added"][0]
+        assert {a["effect"] for a in compared["alternatives"]} >= set(eff["added"][:1])
     assert eff["stopped"]
     assert 'id="summary"' in report.read_text()
     # resume: a second run through the CLI computes nothing
