@@ -619,7 +619,12 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
                # hidden, absorbed by friction, read p = 0.04: benchmarks/README.md)
                + (f"; narrowly (p < {P_MARGINAL:g}): more rows or seeds would tell"
                   if p0 < P_MARGINAL else "")
-               + (f"; best candidate {best.name} delta-BIC {best.delta_bic:+.1f}" if best else ""))
+               + (f"; best candidate {best.name} delta-BIC {best.delta_bic:+.1f}, "
+                  f"{_cv_text(best)}" if best else ""))
+        # within the noise, yet the residual may line up with a recorded column: the test
+        # is shown either way (Bonferroni over the columns, as after a named effect); the
+        # verdict stands, as a fit within the noise has nothing left to attribute
+        msg += _columns_text(assoc_base, "the residual")[1]
     elif strong and (best.p_after >= P_CONSISTENT or best.explained >= EXPLAINED_PART):
         lv = _strength_text(best)
         name = best.name
@@ -653,20 +658,12 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
             # test is shown either way. Said to follow only when significant over all the
             # columns tested (Bonferroni): on the toy world about one correct "effect"
             # verdict in four left a column at p < 0.05 by chance with ~6 columns tested
-            assoc = covariate_association(left_after(best) * sig, covariates)
-            if assoc:
-                a = assoc[0]
-                p_all = min(1.0, a["p_value"] * len(assoc))
-                stat = f"{a['test']} {a['signed']:+.2f}, p = {a['p_value']:.2g}"
-                if p_all < P_FOLLOWS:
-                    follows = a
-                    msg += (f"; what it leaves still follows {a['covariate']} ({stat}; "
-                            f"{p_all:.2g} over the {len(assoc)} columns tested): it may "
-                            f"stand in for something that acts along {a['covariate']}")
-                else:
-                    msg += (f"; what it leaves follows no recorded column (strongest: "
-                            f"{a['covariate']}, {stat}, {p_all:.2g} over the "
-                            f"{len(assoc)} columns tested)")
+            follows, text = _columns_text(
+                covariate_association(left_after(best) * sig, covariates), "what it leaves")
+            msg += text
+            if follows:
+                msg += (f": it may stand in for something that acts along "
+                        f"{follows['covariate']}")
     else:
         verdict, name = "unexplained", None
         after = r_perp if best is None or not strong else left_after(best)
@@ -798,6 +795,23 @@ def _follows_text(a: dict, verb: str) -> str:
         return f"{verb} {a['covariate']} ({stat})"
     return (f"it follows no recorded column significantly (strongest: {a['covariate']}, "
             f"{stat})")
+
+
+def _columns_text(assoc: list, what: str) -> tuple[dict | None, str]:
+    """The covariate test of a residual within the noise: the strongest association, said
+    to follow only when significant over all the columns tested (Bonferroni; on the toy
+    world about one correct verdict in four left a column at p < 0.05 by chance with ~6
+    columns tested). Returns (the association it follows or None, the text to append)."""
+    if not assoc:
+        return None, ""
+    a = assoc[0]
+    p_all = min(1.0, a["p_value"] * len(assoc))
+    stat = f"{a['test']} {a['signed']:+.2f}, p = {a['p_value']:.2g}"
+    if p_all < P_FOLLOWS:
+        return a, (f"; {what} still follows {a['covariate']} ({stat}; {p_all:.2g} over "
+                   f"the {len(assoc)} columns tested)")
+    return None, (f"; {what} follows no recorded column (strongest: {a['covariate']}, "
+                  f"{stat}, {p_all:.2g} over the {len(assoc)} columns tested)")
 
 
 def _cv_text(c: CandidateResult) -> str:

@@ -81,7 +81,18 @@ def test_hidden_effect_found_and_error_falls(name, extra, truth_value):
 
 def test_no_hidden_effect_needs_none():
     _, _, res = run_case(truth())
-    assert res.diagnosis.verdict == "no effect needed"
+    d = res.diagnosis
+    assert d.verdict == "no effect needed"
+    # the verdict carries the best candidate's cross-validation and the residual's
+    # covariate test, like every other verdict (issue 18): the strongest of the 4 columns
+    # at p = 0.52 is 1 after Bonferroni (4 x 0.52, capped)
+    best = d.ranking[0]
+    assert f"cross-validated {100 * best.cv_explained:.0f} %" in d.message
+    a = d.association[0]
+    assert (f"the residual follows no recorded column (strongest: {a['covariate']}, "
+            f"{a['test']} {a['signed']:+.2f}, p = {a['p_value']:.2g}, "
+            f"{min(1.0, a['p_value'] * len(d.association)):.2g} over the "
+            f"{len(d.association)} columns tested)") in d.message
 
 
 def test_unregistered_effect_is_unexplained_with_its_condition():
