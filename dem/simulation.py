@@ -18,7 +18,7 @@ from dem.contact_laws import hertz_alpha, zeta_from_restitution
 from dem.effects import get_effect
 from dem.errors import DEMInputError, InstabilityError
 from dem.snapshot import Snapshot
-from dem.threads import ThreadChooser
+from dem.threads import ThreadChooser, cores_free
 
 _BETA = {"sphere": 0.4, "disk": 0.5}
 _NP = 5  # pair-table columns: kcoef, scoef, mu, damping factor D, tangential damping fraction
@@ -628,9 +628,13 @@ class Simulation:
         if self.threads > 1:
             self._serial = _codegen.compose(self.contact, kern_eff, 1)
             if self._chooser is None:
-                self._chooser = ThreadChooser(self.threads)
+                # on all the threads where the cores are free now, else on one; the
+                # chooser's timings correct either start
+                self._chooser = ThreadChooser(
+                    self.threads, start=self.threads if cores_free(self.threads) else 1)
             else:
                 self._chooser.restart()
+            self._loaded = False
             load = os.getloadavg()[0] if hasattr(os, "getloadavg") else 0.0
             if load > (os.cpu_count() or 1):
                 warnings.warn(
@@ -807,6 +811,16 @@ class Simulation:
         if self._chooser is None:
             out = self._kernel(*args)
         else:
+            if not self._loaded:
+                # each kernel once for no step (nothing moves, no list is built): what
+                # Numba loads or compiles at a first call is then out of the timings, and
+                # the chooser times the first call on either setting
+                zero = (0, *args[1:-len(self._eff_params) - 1], np.zeros(7),
+                        *self._eff_params)
+                self._kernel(*zero)
+                self._serial(*zero)
+                self._chooser.loaded()
+                self._loaded = True
             # all the chunks on all the threads or on one, whichever has been faster: the
             # same result either way (dem.threads)
             out = self._chooser.timed(int(nsteps), lambda k: self._kernel_on(k)(*args))

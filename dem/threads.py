@@ -12,7 +12,10 @@ So :class:`ThreadChooser` times the calls and runs each on all the threads or on
 whichever it measured faster, trying the other from time to time: the chunks stay the
 same, so the result is bit for bit the same whatever it chooses (a test checks this).
 
-A run starts on one thread and tries all of them after :data:`PROBE_FIRST` timed call.
+A run starts on all its threads where that many cores are free when it is built
+(:func:`cores_free`: the runnable tasks the kernel counts right then, not the load
+average, which trails by a minute and counts the run's own past), else on one, and tries
+the other setting after :data:`PROBE_FIRST` timed call.
 Each trial is bracketed between two calls at the current setting, so a run whose step
 cost drifts (a pour filling its heap) compares like with like; a trial that confirms the
 current setting by running slower doubles the interval to the next one, times how much
@@ -27,7 +30,7 @@ import time
 from collections.abc import Callable
 
 __all__ = ["ThreadChooser", "PROBE_FIRST", "PROBE_MAX", "MARGIN",
-           "MIN_STEPS"]
+           "MIN_STEPS", "cores_free"]
 
 #: Calls at the current setting before the first trial of the other one ...
 PROBE_FIRST = 1
@@ -41,6 +44,36 @@ MARGIN = 0.05
 MIN_STEPS = 50
 
 
+def cores_free(threads: int, loadavg_text: str | None = None,
+               cores: int | None = None) -> bool:
+    """Whether ``threads`` cores are free for this process right now.
+
+    Read from the 4th field of ``/proc/loadavg`` (``runnable/total``: the tasks running or
+    waiting for a core at this instant, this process's calling thread among them), against
+    the cores this process may use. False where that cannot be read (not Linux): the
+    run then starts on one thread, the safe side beside a busy process.
+
+    ``loadavg_text`` and ``cores`` replace what is read (for tests).
+    """
+    import os
+
+    if loadavg_text is None:
+        try:
+            with open("/proc/loadavg") as fh:
+                loadavg_text = fh.read()
+        except OSError:
+            return False
+    try:
+        runnable = int(loadavg_text.split()[3].split("/")[0])
+    except (IndexError, ValueError):
+        return False
+    if cores is None:
+        cores = (len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+                 else os.cpu_count() or 1)
+    others = max(runnable - 1, 0)
+    return cores - others >= threads
+
+
 class ThreadChooser:
     """The number of threads for each kernel call of a run built for ``threads``.
 
@@ -50,16 +83,21 @@ class ThreadChooser:
         Chunks the kernel was built with (the most threads a call can use).
     clock : callable, optional
         Seconds, for :meth:`timed` (default ``time.perf_counter``).
+    start : int, optional
+        The setting of the first calls: 1 (default) or ``threads``.
 
     Use :meth:`next` for the threads of the coming call and :meth:`record` with what it
     took, or :meth:`timed` for both.
     """
 
-    def __init__(self, threads: int, clock: Callable[[], float] = time.perf_counter):
+    def __init__(self, threads: int, clock: Callable[[], float] = time.perf_counter,
+                 start: int = 1):
         self.threads = int(threads)
-        # a run starts on one thread: beside a busy process a call on two costs two to five
-        # on one (N 2,000-8,000 disks), idle one costs at most about 1.5 on two
-        self.active = 1
+        # by default a run starts on one thread: beside a busy process a call on two costs
+        # two to five on one (N 2,000-8,000 disks), idle one costs at most about 1.5 on two
+        if start not in (1, self.threads):
+            raise ValueError(f"start must be 1 or {self.threads}, got {start}")
+        self.active = int(start)
         self.clock = clock
         self.trials = 0
         self.switches = 0
@@ -77,6 +115,11 @@ class ThreadChooser:
         self._since, self._before, self._trial = 0, None, None
         self._interval = PROBE_FIRST
         self._seen = set()
+
+    def loaded(self) -> None:
+        """Both settings' kernels are loaded (the caller ran each once): their first calls
+        are timed like any other."""
+        self._seen = {1, self.threads}
 
     def next(self, steps: int) -> int:
         """Threads to run a call of ``steps`` steps on."""

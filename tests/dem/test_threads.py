@@ -5,7 +5,7 @@ import warnings
 import numpy as np
 from test_simulation import _bed, _state
 
-from dem.threads import MIN_STEPS, PROBE_FIRST, PROBE_MAX, ThreadChooser
+from dem.threads import MIN_STEPS, PROBE_FIRST, PROBE_MAX, ThreadChooser, cores_free
 
 
 def _run(sim, steps, block):
@@ -28,9 +28,14 @@ def test_the_result_does_not_depend_on_how_many_threads_run_the_chunks():
         _run(s, 3000, 100)
     assert np.array_equal(_state(a), _state(b))
     assert np.array_equal(_state(a), _state(c))
-    # the first step ran on the chooser's own start (one thread), then 30 calls of 100
-    assert b.thread_use()["steps_by_threads"] == {1: 3001}
-    assert c.thread_use()["steps_by_threads"] == {1: 1501, 2: 1500}
+    # the first step ran on the chooser's own start (one thread, or two where the cores
+    # were free at the build: dem.threads.cores_free), then 30 calls of 100
+    start = 2 if cores_free(2) else 1
+    first = {1: 0, 2: 0}
+    first[start] = 1
+    assert b.thread_use()["steps_by_threads"] == {t: n for t, n in
+                                                 {1: 3000 + first[1], 2: first[2]}.items() if n}
+    assert c.thread_use()["steps_by_threads"] == {1: 1500 + first[1], 2: 1500 + first[2]}
     assert _bed(threads=1).thread_use() is None
 
 
@@ -80,3 +85,41 @@ def test_a_trial_within_the_margin_does_not_switch_and_short_calls_are_not_timed
     assert set(_drive(short, lambda t, k: 1e-6, 20, steps=MIN_STEPS - 1)) == {1}
     assert short.trials == 0
     assert _drive(ThreadChooser(1), lambda t, k: 1e-6, 10) == [1] * 10
+
+
+def test_a_run_starts_on_all_threads_only_where_the_cores_are_free_now():
+    # /proc/loadavg's 4th field counts the tasks running or waiting this instant, the
+    # reading thread among them: "1/300" on 2 cores leaves both free, "2/300" one
+    assert cores_free(2, "0.50 0.40 0.30 1/300 12345", cores=2)
+    assert not cores_free(2, "1.90 1.50 1.20 2/300 12345", cores=2)
+    assert cores_free(1, "1.90 1.50 1.20 2/300 12345", cores=2)
+    assert cores_free(4, "3.0 3.0 3.0 5/300 1", cores=8)
+    assert not cores_free(2, "garbled", cores=2)
+    ch = ThreadChooser(2, start=2)
+    # idle: two threads 1.4x one; starting there, call 1 is timed and call 2 tries one
+    # thread, so the run never spends its first calls on the slower setting
+    ch.loaded()
+    used = _drive(ch, lambda t, k: 1e-6 if t == 2 else 1.4e-6, 10)
+    assert used[:3] == [2, 1, 2] and ch.active == 2 and ch.switches == 0
+    try:
+        ThreadChooser(2, start=3)
+    except ValueError as exc:
+        assert "start must be 1 or 2" in str(exc)
+    else:
+        raise AssertionError("start=3 accepted")
+
+
+def test_both_kernels_load_before_the_first_timed_call():
+    # the simulation runs each kernel once for no step at its first call, so the chooser
+    # times the first call on either setting: the trial at the second call counts
+    sim = _bed(threads=2)
+    _run(sim, 200, 100)
+    assert sim._chooser._seen == {1, 2}
+    assert sim.thread_use()["trials"] == 1
+    # nothing moved in the zero-step calls: the same state as a run that did not make them
+    ref = _bed(threads=2)
+    ref._loaded = True
+    ref._build()
+    ref._loaded = True
+    _run(ref, 200, 100)
+    assert np.array_equal(_state(sim), _state(ref))
