@@ -26,6 +26,7 @@ as soon.
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable
 
@@ -55,8 +56,6 @@ def cores_free(threads: int, loadavg_text: str | None = None,
 
     ``loadavg_text`` and ``cores`` replace what is read (for tests).
     """
-    import os
-
     if loadavg_text is None:
         try:
             with open("/proc/loadavg") as fh:

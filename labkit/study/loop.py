@@ -80,14 +80,9 @@ def verdict_text(diagnosis) -> str:
 
 def comparison_record(comp) -> dict | None:
     """What the report shows of a comparison of re-fits (None: none was run): its
-    message, best, the fits not told from it and one row per alternative."""
-    if comp is None:
-        return None
-    rows = [{"effect": r["effect"], "delta_bic": float(r["delta_bic"]),
-             "chi2": float(r["chi2"]), "dof": int(r["dof"]), "rmse_deg": float(r["rmse_deg"]),
-             "strength": r["strength"]} for r in comp.table().to_dict(orient="records")]
-    return {"message": comp.message, "best": comp.best, "tied": list(comp.tied),
-            "alternatives": rows}
+    message, best, the fits not told from it and one row per alternative, as
+    ``compare.json`` holds them (:meth:`Comparison.to_dict`)."""
+    return None if comp is None else comp.to_dict()
 
 
 def _effect_run(ctx, target, upstream, workdir):
