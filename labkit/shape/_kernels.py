@@ -179,8 +179,11 @@ def mec_kernel(x, y):
 
 
 @njit(cache=True)
-def _dist_to_segments(px, py, ax, ay, bx, by):
+def _signed_dist_to_polygon(px, py, ax, ay, bx, by):
+    """Distance from (px, py) to the closed polygon's edges, negative outside it (even-odd
+    rule, a ray towards +x), in one pass over the edges."""
     best = 1e300
+    inside = False
     for k in range(ax.shape[0]):
         ex = bx[k] - ax[k]
         ey = by[k] - ay[k]
@@ -197,13 +200,21 @@ def _dist_to_segments(px, py, ax, ay, bx, by):
         d = dx * dx + dy * dy
         if d < best:
             best = d
-    return np.sqrt(best)
+        if (ay[k] > py) != (by[k] > py):
+            if px < ax[k] + (py - ay[k]) * ex / ey:
+                inside = not inside
+    return np.sqrt(best) if inside else -np.sqrt(best)
 
 
 @njit(cache=True)
 def inscribed_kernel(x, y, sx, sy, step, tol):
-    """Pattern search for the point farthest from the closed polygon (x, y) starting at
-    (sx, sy): 8 neighbours at distance h, h halves when none improves. Returns (cx, cy, d)."""
+    """Pattern search for the point inside the closed polygon (x, y) farthest from its edges,
+    starting at (sx, sy): 8 neighbours at distance h, h halves when none improves. Returns
+    (cx, cy, d).
+
+    The search climbs the signed distance (negative outside), so it cannot leave the
+    polygon, and a start outside it climbs in first: on the unsigned distance a start
+    outside (a segmentation seed off a small outline) walked away for ever."""
     n = x.shape[0]
     ax = x
     ay = y
@@ -214,7 +225,7 @@ def inscribed_kernel(x, y, sx, sy, step, tol):
         by[i] = y[(i + 1) % n]
     px = sx
     py = sy
-    best = _dist_to_segments(px, py, ax, ay, bx, by)
+    best = _signed_dist_to_polygon(px, py, ax, ay, bx, by)
     h = step
     while h > tol:
         moved = False
@@ -224,7 +235,7 @@ def inscribed_kernel(x, y, sx, sy, step, tol):
             for j in (-1.0, 0.0, 1.0):
                 if i == 0.0 and j == 0.0:
                     continue
-                d = _dist_to_segments(px + h * i, py + h * j, ax, ay, bx, by)
+                d = _signed_dist_to_polygon(px + h * i, py + h * j, ax, ay, bx, by)
                 if d > best + 1e-15:
                     best = d
                     bi = i

@@ -46,6 +46,28 @@ def test_inscribed_circle_of_a_concave_l_shape():
     assert c.r == pytest.approx(t, abs=1e-3)
 
 
+def test_inscribed_circle_from_a_seed_outside_the_polygon_climbs_in():
+    # a segmentation seed can lie off a small outline (seen on skimage's coins); the search
+    # on the unsigned distance walked away from the polygon for ever. Run in a child
+    # process so that the old behaviour fails the test instead of hanging the suite.
+    import subprocess
+    import sys
+
+    code = ("import numpy as np\n"
+            "from labkit.shape.geometry import largest_inscribed_circle\n"
+            "rect = np.array([[0, 0], [6, 0], [6, 2], [0, 2]], float)\n"
+            "c = largest_inscribed_circle(rect, seed_xy=[(12.0, 9.0)])\n"
+            "print(c.x, c.y, c.r)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=60, check=True).stdout.split()
+    x, y, r = (float(v) for v in out)
+    # 6 x 2 rectangle: r = 1 (half the short side), the centre on the line y = 1 with
+    # 1 <= x <= 5 (every such centre is a maximum)
+    assert r == pytest.approx(1.0, abs=1e-4)
+    assert y == pytest.approx(1.0, abs=1e-4)
+    assert 1.0 - 1e-4 <= x <= 5.0 + 1e-4
+
+
 def test_fit_circle_on_a_short_noisy_arc():
     rng = np.random.default_rng(1)
     t = np.linspace(0.2, 1.4, 60)  # 69 degrees of arc
