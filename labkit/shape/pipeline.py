@@ -146,6 +146,10 @@ def _work(task):
             save_annotated(fig_path, img, res.grains, excluded=res.excluded)
             out["figure"] = str(fig_path)
     except InputError as exc:
+        if exc.file is None:
+            # raised below the pipeline (segmentation: "image too small"), which does not
+            # know the photo's file
+            exc = InputError(exc.message, file=path, row=exc.row, field=exc.field)
         out["failure"] = {"sample": sample, "image": Path(path).name, "reason": str(exc)}
     except Exception as exc:  # noqa: BLE001 - one bad photo must not stop the folder
         out["failure"] = {"sample": sample, "image": Path(path).name,

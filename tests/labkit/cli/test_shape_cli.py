@@ -88,6 +88,8 @@ def test_bad_files_are_listed_and_exit_non_zero(folder, tmp_path):
     (bad / "blank.png").write_bytes((Path(d) / "photo_001.png").read_bytes()[:60])
     import cv2
     cv2.imwrite(str(bad / "empty_field.png"), np.full((120, 160), 200, np.uint8))
+    # too small for segmentation, which does not know the file: the reason must name it
+    cv2.imwrite(str(bad / "tiny.png"), np.zeros((10, 10), np.uint8))
     empty = tmp_path / "empty"
     empty.mkdir()
     out = tmp_path / "out"
@@ -95,14 +97,16 @@ def test_bad_files_are_listed_and_exit_non_zero(folder, tmp_path):
                  str(out), "--no-figures", "--jobs", "1"])
     assert code == 2
     f = pd.read_csv(out / "failures.csv")
-    assert set(f["image"].fillna("")) == {"corrupt.png", "blank.png", "empty_field.png", ""}
+    assert set(f["image"].fillna("")) == {"corrupt.png", "blank.png", "empty_field.png",
+                                          "tiny.png", ""}
     assert f["reason"].str.contains("corrupt.png: cannot read the image").any()
+    assert f["reason"].str.contains("tiny.png: image too small").any()
     assert f["reason"].str.contains("no grain found").any()
     assert f["reason"].str.contains("no PNG, JPEG or TIFF").any()
     # the good folder was still measured
     assert len(pd.read_csv(out / "grains.csv")) == 8
     s = pd.read_csv(out / "summary.csv").set_index("sample")
-    assert s.loc["bad", "failed_files"] == 3
+    assert s.loc["bad", "failed_files"] == 4
 
 
 def test_missing_and_absurd_scale(folder, tmp_path):
