@@ -40,7 +40,7 @@ def _figure(res, summ):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10.5, 3.6), width_ratios=(1, 1.4))
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(12.5, 3.8), width_ratios=(1, 1.8))
     r = res["rmse_after_over_noise"].dropna().astype(float)
     if len(r):
         a1.hist(r, bins=20, color="tab:blue")
@@ -49,14 +49,16 @@ def _figure(res, summ):
     a1.set_ylabel("cases")
     a1.legend(fontsize=8)
     names = ["wrong_strong_rate", "right_first_rate", "strength_within_30pct_rate",
+             "right_first_rate_unabsorbed", "strength_within_30pct_rate_unabsorbed",
              "truth_in_95ci_rate", "no_effect_said_none", "outside_said_unexplained"]
     labels = ["wrong effect\nnamed", "right effect\nfirst", "strength\nwithin 30 %",
+              "right first\n(unabsorbed)", "strength\n(unabsorbed)",
               "truth in\n95 % CI", "'no effect'\nwhen none", "'unexplained'\noutside"]
     vals = [summ.get(n) for n in names]
     a2.bar(range(len(vals)), [0 if v is None or v != v else v for v in vals],
-           color=["tab:red", "tab:green", "tab:green", "tab:green", "tab:green",
-                  "tab:gray"])
-    for x, y in ((0, 0.05), (1, 0.9), (2, 0.8)):
+           color=["tab:red", "tab:green", "tab:green", "tab:olive", "tab:olive",
+                  "tab:green", "tab:green", "tab:gray"])
+    for x, y in ((0, 0.05), (1, 0.9), (2, 0.8), (3, 0.9), (4, 0.8)):
         a2.plot([x - 0.4, x + 0.4], [y, y], "k-", lw=1.2)
     a2.set_xticks(range(len(vals)), labels, fontsize=7)
     a2.set_ylim(0, 1.05)
@@ -108,7 +110,8 @@ def main(argv=None) -> int:
 
     def tick(k, n, row):
         print(f"[{k}/{n}] {row['case']} {row['effect'] or 'none'} size "
-              f"{row['beyond_shift_sd']:.1f} sd: {row['verdict']} ({row['best']}), first "
+              f"{row['beyond_shift_sd']:.1f} sd ({row['unabsorbed_sd']:.1f} unabsorbed by "
+              f"the calibration): {row['verdict']} ({row['best']}), first "
               f"{row['ranked_first']}, {time.perf_counter() - t0:.0f} s", flush=True)
 
     res = run_randomized(predict, world, args.cases, seed=args.seed, noise_deg=args.noise,

@@ -79,6 +79,11 @@ class HiddenResult:
     model_sd_deg: float | None = None
     after_notes: tuple = ()
     failures: tuple = field(default=())
+    #: the calibrated base model's angle per row (mean over the seeds, deg) and its
+    #: standard error: what the calibration made of the truth
+    #: (:func:`labkit.validation.randomized.unabsorbed`)
+    base_predicted: np.ndarray | None = field(default=None, compare=False, repr=False)
+    base_model_se: np.ndarray | None = field(default=None, compare=False, repr=False)
 
     @property
     def passed(self) -> bool:
@@ -152,7 +157,9 @@ def run_hidden(predict, model: ModelFile, design: pd.DataFrame, case: HiddenCase
                ranking=ranking, confusable_with_first=conf, message=d.message,
                noise_deg=noise_deg, rmse_before=rmse0, model_sd_deg=model_sd,
                follows=d.follows["covariate"] if d.follows else None,
-               suggested=tuple(d.suggested))
+               suggested=tuple(d.suggested),
+               base_predicted=np.asarray(res.calibration.predicted, float),
+               base_model_se=np.asarray(res.calibration.model_se, float))
     # what the verdict tells the user to do where its ranking is not evidence, or where
     # the first candidate is confusable with others: re-fit with each and compare
     names = to_compare(d)

@@ -14,7 +14,9 @@ registry), synthesises the measurements, diagnoses, adds the named effect and re
   shift common to every row (which the calibrated friction absorbs; RMS over the rows,
   measured on the model: truth with and without the effect, same seeds), the rate of
   the right effect ranked first (or flagged confusable with the first), and of its re-fitted
-  strength within 30 % of the truth;
+  strength within 30 % of the truth; the same two rates beside them over the cases whose
+  calibrated base model misses the truth's own angles by at least 2 noise sd beyond the
+  seed means' scatter (:func:`unabsorbed`: what the diagnosis can see at all);
 - the distribution of RMSE-after / noise;
 - the rate, over those same cases, of a verdict ("effect" or "partly explained") that names
   the truth: what a user who reads only the verdict would add.
@@ -37,7 +39,7 @@ from labkit.validation.modelfile import ModelFile
 from labkit.validation.workflow import MAX_ITER
 
 __all__ = ["World", "draw_case", "run_randomized", "summarize", "drum_world",
-           "TARGETS"]
+           "unabsorbed", "TARGETS"]
 
 #: The issue's targets: wrong effect with strong evidence in at most 5 % of cases; right
 #: effect first (or confusable with the first) in at least 90 % of the single-effect cases
@@ -129,11 +131,13 @@ def draw_case(world: World, rng: np.random.Generator, index: int
 
 
 def _effect_size(predict, case: HiddenCase, design: pd.DataFrame, world: World,
-                 seeds) -> tuple[float, float]:
+                 seeds) -> tuple[float, float, np.ndarray | None, np.ndarray | None]:
     """RMS over the rows of the angle change the truth's effect makes, and of what is left
-    of it after a common shift (which the calibrated friction absorbs), deg."""
+    of it after a common shift (which the calibrated friction absorbs), deg; and the
+    truth's own angles per row with their standard errors over the seeds (None without an
+    effect)."""
     if case.hidden is None:
-        return 0.0, 0.0
+        return 0.0, 0.0, None, None
     from labkit.validation.fit import Parameterization
     from labkit.validation.measurements import MeasurementTable
 
@@ -146,7 +150,40 @@ def _effect_size(predict, case: HiddenCase, design: pd.DataFrame, world: World,
     a = np.asarray(predict(Parameterization.build(on, table).base, list(seeds)), float)
     b = np.asarray(predict(Parameterization.build(off, table).base, list(seeds)), float)
     d = a.mean(axis=1) - b.mean(axis=1)
-    return float(np.sqrt(np.mean(d**2))), float(np.sqrt(np.mean((d - d.mean()) ** 2)))
+    se = a.std(axis=1, ddof=1) / math.sqrt(a.shape[1]) if a.shape[1] > 1 else \
+        np.zeros(a.shape[0])
+    return (float(np.sqrt(np.mean(d**2))), float(np.sqrt(np.mean((d - d.mean()) ** 2))),
+            a.mean(axis=1), se)
+
+
+def unabsorbed(truth, truth_se, predicted, model_se) -> float:
+    """RMS over the rows (deg) of what the calibrated base model misses of the truth's own
+    (noise-free) angles, less what the seed scatter of both accounts for.
+
+    An effect the base calibration absorbs (friction re-calibrated until the model without
+    the effect draws the truth's angles, linearly or not), or one smaller than the scatter
+    of the seed means the diagnosis sees, leaves nothing here and is invisible to any
+    diagnosis of these tests, however far it moves the angles at the truth's friction. Case
+    R3 of the randomized drum benchmark's seed 11 drew cohesion at 3.8 noise sd beyond a
+    common shift (a measure that counts the two seeds' scatter as effect); the calibrated
+    base model missed the truth's own angles by 0.80 deg RMS, while the seed means' scatter
+    of both accounts for 0.81 (benchmarks/README.md, session 27). The seed means' variances
+    are subtracted from the mean square (clipped at 0).
+
+    Examples
+    --------
+    >>> # the calibrated model 1 deg off on two of four rows, seed scatter left aside
+    >>> unabsorbed([30, 31, 32, 33], [0, 0, 0, 0], [30, 31, 33, 34], [0, 0, 0, 0])
+    0.7071067811865476
+    >>> # a misfit the seeds' own scatter accounts for is no misfit
+    >>> unabsorbed([30, 31], [0.3, 0.3], [30.3, 30.7], [0.3, 0.3])
+    0.0
+    """
+    t = np.asarray(truth, float)
+    m = np.asarray(predicted, float)
+    var = np.asarray(truth_se, float) ** 2 + np.asarray(model_se, float) ** 2
+    ms = float(np.mean((t - m) ** 2) - np.mean(var))
+    return math.sqrt(ms) if ms > 0 else 0.0
 
 
 def run_randomized(predict, world: World, n_cases: int, *, seed: int = 0,
@@ -173,7 +210,7 @@ def run_randomized(predict, world: World, n_cases: int, *, seed: int = 0,
         if only is not None and k + 1 not in only:
             continue
         tp = truth_predict or predict
-        size, beyond = _effect_size(tp, case, design, world, seeds)
+        size, beyond, truth_deg, truth_se = _effect_size(tp, case, design, world, seeds)
         res = run_hidden(predict, world.model, design, case, noise_deg=noise_deg,
                          noise_seed=seed * 1000 + k, seeds=seeds, base_iter=base_iter,
                          after_iter=after_iter, truth_predict=truth_predict,
@@ -189,8 +226,12 @@ def run_randomized(predict, world: World, n_cases: int, *, seed: int = 0,
         if truth is not None and fitted is not None:
             strength_ok = bool(_rel_ok(fitted, case.truth_value))
             covered = _covers(fitted, res.strength_se, case.truth_value)
+        left = unabsorbed(truth_deg, truth_se, res.base_predicted, res.base_model_se) \
+            if truth_deg is not None and res.base_predicted is not None else 0.0
         row = {**info, "size_deg": size, "size_sd": size / noise_deg,
                "beyond_shift_sd": beyond / noise_deg,
+               # what the calibrated base model misses of the truth's own angles
+               "unabsorbed_sd": left / noise_deg,
                "verdict": res.verdict, "best": res.best,
                "ranked_first": res.ranking[0] if res.ranking else None,
                "confusable": ",".join(res.confusable_with_first),
@@ -269,6 +310,16 @@ def summarize(results: pd.DataFrame, *, noise_deg: float = 0.5) -> dict:
         comp_n = int(ran.sum())
     else:
         comp, comp_best, comp_n = math.nan, math.nan, 0
+    # the same two rates over the cases whose calibrated base model misses the truth's own
+    # angles by >= 2 noise sd (:func:`unabsorbed`): what any diagnosis of the calibrated
+    # model could see. Reported beside the target's denominator above, not instead of it
+    if "unabsorbed_sd" in single:
+        vis = single[single["unabsorbed_sd"] >= 2.0]
+        right_vis = float(vis["right_first"].mean()) if len(vis) else math.nan
+        sv = vis["strength_ok"].dropna()
+        strength_vis = float(sv.astype(bool).mean()) if len(sv) else math.nan
+    else:
+        vis, right_vis, strength_vis = single.iloc[:0], math.nan, math.nan
     cov = big["truth_in_95ci"].dropna()
     coverage = float(cov.astype(bool).mean()) if len(cov) else math.nan
     ratio = results["rmse_after_over_noise"].dropna().astype(float)
@@ -282,6 +333,9 @@ def summarize(results: pd.DataFrame, *, noise_deg: float = 0.5) -> dict:
         "right_after_compare_rate": comp,
         "compared_cases": comp_n, "compared_best_right_rate": comp_best,
         "strength_within_30pct_rate": strength,
+        "cases_unabsorbed_ge_2sd": len(vis),
+        "right_first_rate_unabsorbed": right_vis,
+        "strength_within_30pct_rate_unabsorbed": strength_vis,
         "truth_in_95ci_rate": coverage,
         "rmse_after_over_noise_median": float(ratio.median()) if len(ratio) else math.nan,
         "rmse_after_over_noise_p90": float(ratio.quantile(0.9)) if len(ratio) else math.nan,

@@ -2,6 +2,8 @@
 with fixed seeds on the analytic toy (toy_world.py); the DEM drum version is
 benchmarks/diagnose_randomized.py --world drum."""
 
+import math
+
 import numpy as np
 import pytest
 from toy_world import toy_world
@@ -84,3 +86,52 @@ def test_a_case_replayed_alone_gets_the_row_it_had_in_the_whole_run():
         return missing or x == y
 
     assert {k for k in a if not same(a[k], b[k])} == set()
+
+
+def test_unabsorbed_is_what_the_calibrated_model_misses_of_the_truth_beyond_seed_scatter():
+    from labkit.validation.randomized import unabsorbed
+
+    truth = np.array([30.0, 31.0, 32.0, 33.0])
+    # 0.4 deg off on every row: RMS 0.4 with exact seed means
+    assert unabsorbed(truth, np.zeros(4), truth + 0.4, np.zeros(4)) == \
+        pytest.approx(0.4, abs=1e-12)
+    # seed means of 0.3 deg each side: 0.16 - (0.09 + 0.09) < 0, nothing left
+    assert unabsorbed(truth, np.full(4, 0.3), truth + 0.4, np.full(4, 0.3)) == 0.0
+    # 1 deg off with 0.3 deg each side: sqrt(1 - 0.18)
+    assert unabsorbed(truth, np.full(4, 0.3), truth - 1.0, np.full(4, 0.3)) == \
+        pytest.approx(math.sqrt(0.82), abs=1e-12)
+    # on the toy every single-effect case gets a value, and a case whose calibrated model
+    # misses the truth by far gets a large one
+    res = run_randomized(toy_predict, toy_world(), 12, seed=7)
+    one = res[res["effect"].isin(["rolling_resistance", "cohesion", "base_friction"])]
+    assert len(one) >= 3
+    assert (one["unabsorbed_sd"] >= 0).all()
+    assert np.isfinite(one["unabsorbed_sd"]).all()
+
+
+def test_summary_reports_the_rates_beyond_the_calibration_beside_the_targets():
+    import pandas as pd
+
+    base = {"verdict": "effect", "wrong_strong": False, "right_named": True,
+            "right_suggested": False, "compared": "", "right_compared": False,
+            "compared_best_right": False, "truth_in_95ci": True,
+            "rmse_after_over_noise": 1.0}
+    rows = [
+        # 3 sd beyond a shift, but the calibrated friction absorbs all but 0.5 sd: missed
+        {**base, "effect": "cohesion", "beyond_shift_sd": 3.0, "unabsorbed_sd": 0.5,
+         "right_first": False, "strength_ok": False},
+        {**base, "effect": "cohesion", "beyond_shift_sd": 3.0, "unabsorbed_sd": 2.5,
+         "right_first": True, "strength_ok": True},
+        # below 2 sd beyond a shift, 2.2 sd that the calibration leaves: counted there only
+        {**base, "effect": "rolling_resistance", "beyond_shift_sd": 1.5,
+         "unabsorbed_sd": 2.2, "right_first": True, "strength_ok": False},
+    ]
+    s = summarize(pd.DataFrame(rows))
+    assert s["cases_effect_ge_2sd"] == 2
+    assert s["right_first_rate"] == pytest.approx(0.5)
+    assert s["strength_within_30pct_rate"] == pytest.approx(0.5)
+    assert s["cases_unabsorbed_ge_2sd"] == 2
+    assert s["right_first_rate_unabsorbed"] == pytest.approx(1.0)
+    assert s["strength_within_30pct_rate_unabsorbed"] == pytest.approx(0.5)
+    # the target is still judged on the shift's denominator
+    assert s["met"]["right_first"] is False
