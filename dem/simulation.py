@@ -789,11 +789,11 @@ class Simulation:
     def _effects_conservative(self):
         return all(e.dissipative for e in self._effects)
 
-    def _call(self, nsteps):
+    def _kernel_args(self, nsteps, status):
+        """The step kernel's arguments for a call of ``nsteps`` steps writing ``status``."""
         b, c, w = self._b, self._c, self._w
         L = self._lists
-        status = np.zeros(7)
-        args = (
+        return (
             int(nsteps), self.dt, self.gravity[0], self.gravity[1], self.local_damping,
             self.max_overlap, self._skin,
             b["x"], b["y"], b["vx"], b["vy"], b["w"], b["th"], b["r"], b["rchk"], b["inv_m"],
@@ -808,6 +808,10 @@ class Simulation:
             self._P, L[0], L[1], L[2], L[3], L[4], L[5], self._pbounds, self._force_rebuild,
             status,
             *self._eff_params)
+
+    def _call(self, nsteps):
+        status = np.zeros(7)
+        args = self._kernel_args(nsteps, status)
         if self._chooser is None:
             out = self._kernel(*args)
         else:
@@ -815,8 +819,7 @@ class Simulation:
                 # each kernel once for no step (nothing moves, no list is built): what
                 # Numba loads or compiles at a first call is then out of the timings, and
                 # the chooser times the first call on either setting
-                zero = (0, *args[1:-len(self._eff_params) - 1], np.zeros(7),
-                        *self._eff_params)
+                zero = self._kernel_args(0, np.zeros(7))
                 self._kernel(*zero)
                 self._serial(*zero)
                 self._chooser.loaded()

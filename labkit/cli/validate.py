@@ -135,17 +135,17 @@ def run(args) -> int:
     for s in previous:
         starts.update(s.get("strengths", {}))
         warm.update(s.get("start_values", {}))
+    predict = make_predictor(args)
+    if args.compare:
+        # each alternative warms itself, so that its restart is the model file's starts
+        return _compare(args, predict, add_effects(model, effects, starts), table, out,
+                        starts, warm)
     # restart: the model file's own starts, where a second fit starts if the warm one does
     # not converge (workflow.second_start)
-    unwarmed = add_effects(model, effects, starts)
     model, restart = with_added(model, effects, starts, warm)
     # a model file written by an earlier step (model_used.toml) already lists its added
     # effects: the step is named by all of them
     effects = list(model.added)
-    predict = make_predictor(args)
-    if args.compare:
-        # each alternative warms itself, so that its restart is the model file's starts
-        return _compare(args, predict, unwarmed, table, out, starts, warm)
     result = validate(predict, model, table, run_diagnosis=not args.no_diagnose,
                       seeds=_seeds(args.seeds), max_iter=args.max_iter, restart=restart)
     summ = result.summary()
