@@ -87,7 +87,7 @@ __all__ = ["Signature", "CandidateResult", "Confusion", "Diagnosis", "diagnose",
            "measure_signatures", "off_values", "covariate_association", "DELTA_BIC_STRONG",
            "CONFUSABLE_COS", "P_CONSISTENT", "EXPLAINED_ENOUGH", "EXPLAINED_PART",
            "P_FOLLOWS", "IDENTIFIABLE_MIN", "EXTRAPOLATION_RATIO", "loo_residuals",
-           "cross_validated_explained", "DEFAULT_SEPARATORS"]
+           "cross_validated_explained", "DEFAULT_SEPARATORS", "detection_limit"]
 
 #: delta-BIC at or below which a candidate is strong evidence (Kass & Raftery 1995: 6-10).
 DELTA_BIC_STRONG = -6.0
@@ -621,6 +621,7 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
                   if p0 < P_MARGINAL else "")
                + (f"; best candidate {best.name} delta-BIC {best.delta_bic:+.1f}, "
                   f"{_cv_text(best)}" if best else ""))
+        msg += "; " + _detection_text(sig, dof0)
         # within the noise, yet the residual may line up with a recorded column: the test
         # is shown either way (Bonferroni over the columns, as after a named effect); the
         # verdict stands, as a fit within the noise has nothing left to attribute
@@ -704,6 +705,38 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
                      confusions=tuple(confusions), chi2=chi2_0, dof=dof0, p_value=p0,
                      follows=follows, message=msg, association=tuple(assoc_base),
                      suggested=tuple(c.name for c in suggested), unreached=unreached)
+
+
+def detection_limit(sigma, dof: int) -> float:
+    """RMS over the rows (deg) of the smallest missing effect these tests show half the
+    time: an effect ``e`` the calibration does not absorb raises the residual's chi-square
+    by about ``sum((e / sigma)^2)``, and the verdict "no effect needed" holds while the
+    chi-square stays below its 1 - :data:`P_CONSISTENT` quantile, so half the draws of an
+    effect with ``sum((e / sigma)^2) = chi2_crit - dof`` pass unseen.
+
+    ``sigma`` is each row's total uncertainty (measurement and the model's seed scatter).
+    On the randomized drum benchmark at two seeds a row, cohesion at 3.6-3.8 noise sd
+    beyond a common shift passed as "no effect needed" (benchmarks/README.md, session 27):
+    the rows' uncertainty there is the model's seed scatter as much as the measurements'.
+
+    Examples
+    --------
+    >>> # 12 rows of 1 deg, 11 dof: chi2 quantile 24.7, so sqrt(13.7 / 12) deg
+    >>> round(detection_limit(np.ones(12), 11), 2)
+    1.07
+    """
+    sig = np.asarray(sigma, float)
+    crit = float(stats.chi2.ppf(1.0 - P_CONSISTENT, max(dof, 1)))
+    lam = max(crit - max(dof, 1), 0.0)
+    return float(np.sqrt(np.mean(sig**2)) * math.sqrt(lam / sig.size))
+
+
+def _detection_text(sigma, dof: int) -> str:
+    sig = np.asarray(sigma, float)
+    return (f"an effect the calibration does not absorb would show half the time from about "
+            f"{detection_limit(sig, dof):.2g} deg RMS over the rows (rows' uncertainty "
+            f"{float(np.sqrt(np.mean(sig**2))):.2g} deg, the model's seed scatter included: "
+            "more seeds lower it)")
 
 
 def _acting_along(results, follows, covariates) -> list:

@@ -93,6 +93,39 @@ def test_no_hidden_effect_needs_none():
             f"{a['test']} {a['signed']:+.2f}, p = {a['p_value']:.2g}, "
             f"{min(1.0, a['p_value'] * len(d.association)):.2g} over the "
             f"{len(d.association)} columns tested)") in d.message
+    # and what it could not have seen: sqrt(mean sigma^2) x sqrt((chi2_99(dof) - dof) / n)
+    import math
+
+    import numpy as np
+    from scipy import stats
+
+    sig = res.calibration.sigma_total
+    dof = d.dof
+    lim = math.sqrt(float(np.mean(sig**2))) * math.sqrt(
+        (stats.chi2.ppf(0.99, dof) - dof) / sig.size)
+    assert f"would show half the time from about {lim:.2g} deg RMS over the rows" in d.message
+
+
+def test_detection_limit_matches_a_simulated_half_detection():
+    # the verdict holds while chi2 < chi2_99(dof): an effect at the stated limit, drawn
+    # with noise, should pass unseen about half the time (Monte Carlo, 4,000 draws)
+    import numpy as np
+    from scipy import stats
+
+    from labkit.validation.diagnose import detection_limit
+
+    rng = np.random.default_rng(3)
+    n = dof = 12           # no parameter fitted here: every row's residual counts
+    sig = np.full(n, 0.7)
+    lim = detection_limit(sig, dof)
+    e = np.full(n, lim)   # the same size on every row (a shift the fit does not absorb)
+    chi2 = (((e + rng.normal(0, 0.7, (4000, n))) / sig) ** 2).sum(axis=1)
+    # exactly: the noncentral chi2 (12 dof, lambda = chi2_crit - 12 = 14.2) is below
+    # chi2_crit = 26.2 with probability 0.540 (scipy.stats.ncx2); measured 0.5445
+    unseen = float(np.mean(chi2 < stats.chi2.ppf(0.99, dof)))
+    assert unseen == pytest.approx(
+        stats.ncx2.cdf(stats.chi2.ppf(0.99, dof), dof, stats.chi2.ppf(0.99, dof) - dof),
+        abs=0.03)
 
 
 def test_unregistered_effect_is_unexplained_with_its_condition():
