@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
+from scipy import stats
 from validation_toy import toy_predict
 
 from labkit.validation.history import load_history, record_step
@@ -94,11 +95,6 @@ def test_no_hidden_effect_needs_none():
             f"{min(1.0, a['p_value'] * len(d.association)):.2g} over the "
             f"{len(d.association)} columns tested)") in d.message
     # and what it could not have seen: sqrt(mean sigma^2) x sqrt((chi2_99(dof) - dof) / n)
-    import math
-
-    import numpy as np
-    from scipy import stats
-
     sig = res.calibration.sigma_total
     dof = d.dof
     lim = math.sqrt(float(np.mean(sig**2))) * math.sqrt(
@@ -109,9 +105,6 @@ def test_no_hidden_effect_needs_none():
 def test_detection_limit_matches_a_simulated_half_detection():
     # the verdict holds while chi2 < chi2_99(dof): an effect at the stated limit, drawn
     # with noise, should pass unseen about half the time (Monte Carlo, 4,000 draws)
-    import numpy as np
-    from scipy import stats
-
     from labkit.validation.diagnose import detection_limit
 
     rng = np.random.default_rng(3)
