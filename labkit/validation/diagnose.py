@@ -77,6 +77,7 @@ from labkit.validation.fit import (
     Calibration,
     Predictor,
     evaluate,
+    seed_se,
     shift_detectable,
     shift_se,
 )
@@ -948,8 +949,7 @@ def measure_signatures(predict: Predictor, model: ModelFile, table: MeasurementT
                              file=model.source, field="candidates.probe")
         d = (on - off_runs) / (probe - off_i)[:, None]
         mean = d.mean(axis=1)
-        se = d.std(axis=1, ddof=1) / math.sqrt(d.shape[1]) if d.shape[1] > 1 else \
-            np.zeros_like(mean)
+        se = seed_se(d)
         if c.per is None:
             levels = (None,)
             mat, sem = mean[:, None], se[:, None]

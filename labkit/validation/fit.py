@@ -29,7 +29,8 @@ from labkit.validation.measurements import MeasurementTable
 from labkit.validation.modelfile import ModelFile
 
 __all__ = ["Predictor", "Parameterization", "Calibration", "calibrate", "evaluate", "run_predictor",
-           "metrics", "shift_detectable", "shift_se", "DETECT_SE", "MAX_WIDEN"]
+           "metrics", "seed_se", "SeedPool", "shift_detectable", "shift_se", "DETECT_SE",
+           "MAX_WIDEN"]
 
 Predictor = Callable[[list[dict], Sequence[int]], np.ndarray]
 
@@ -228,15 +229,57 @@ def run_predictor(predict: Predictor, configs: list[dict], seeds) -> np.ndarray:
     return out
 
 
-def _model_se(runs: np.ndarray, model_sd: float | None) -> tuple[np.ndarray, np.ndarray]:
+class SeedPool:
+    """Seed-to-seed variance pooled over every distinct configuration a fit has run.
+
+    One evaluation's spread rests on few degrees of freedom: a 13-row design with two
+    distinct configurations and two seeds gives 2, and its seed sd read 0.23 deg there
+    while the same configurations' seed means jumped by 0.85 deg (sd) between frictions
+    0.40-0.56 (randomized drum benchmark, seed 13 case R6). Every evaluation the fit makes
+    (start, finite differences, trials) is a fresh draw of the same scatter, so each
+    distinct row of runs adds its ``seeds - 1`` degrees of freedom once; rows that share a
+    configuration share their runs and count once.
+    """
+
+    def __init__(self):
+        self._seen: set[bytes] = set()
+        self.ss = 0.0
+        self.dof = 0
+
+    def add(self, runs: np.ndarray) -> None:
+        """Add the distinct rows of ``runs`` (rows x seeds, deg) not added before."""
+        runs = np.asarray(runs, float)
+        if runs.ndim != 2 or runs.shape[1] < 2:
+            return
+        for row in runs:
+            key = row.tobytes()
+            if key in self._seen or not np.isfinite(row).all():
+                continue
+            self._seen.add(key)
+            self.ss += float(np.sum((row - row.mean()) ** 2))
+            self.dof += runs.shape[1] - 1
+
+    @property
+    def sd(self) -> float | None:
+        """Pooled seed sd of one run, deg (None before any degree of freedom)."""
+        return math.sqrt(self.ss / self.dof) if self.dof else None
+
+
+def _model_se(runs: np.ndarray, model_sd: float | None,
+              pool: SeedPool | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Per-row seed spread and the standard error of the mean used in the weights.
 
-    The seed variance is pooled over rows (two seeds per row give a poor variance each).
+    The seed variance is pooled: over ``pool`` (every configuration the fit has run) when
+    given, else over the distinct rows of ``runs`` (two seeds per row give a poor variance
+    each; rows sharing a configuration are one draw). ``model_sd`` is a floor.
     """
     n, s = runs.shape
     if s > 1:
         spread = runs.std(axis=1, ddof=1)
-        pooled = math.sqrt(float(np.mean(spread**2)))
+        if pool is None:
+            pool = SeedPool()
+            pool.add(runs)
+        pooled = pool.sd if pool.sd is not None else 0.0
     else:
         spread = np.full(n, np.nan)
         pooled = 0.0 if model_sd is None else float(model_sd)
@@ -267,6 +310,19 @@ LINE_SEARCH_MAX = 4.0
 #: A step shorter than ``tol`` finite-difference steps ends the fit only when it lowered
 #: chi-square by less than this (noise units).
 SMALL_STEP_GAIN = 1.0
+
+
+def seed_se(runs: np.ndarray) -> np.ndarray:
+    """Per-row standard error (deg) of the seed mean of ``runs`` (rows x seeds): the
+    row's seed sd (``ddof=1``) over ``sqrt(seeds)``; zeros where there is one seed.
+
+    >>> seed_se(np.array([[1.0, 1.2], [0.5, 0.5]])).round(4)   # sd 0.1414 / sqrt(2)
+    array([0.1, 0. ])
+    """
+    runs = np.asarray(runs, float)
+    if runs.ndim != 2 or runs.shape[1] < 2:
+        return np.zeros(runs.shape[0] if runs.ndim else 0)
+    return runs.std(axis=1, ddof=1) / math.sqrt(runs.shape[1])
 
 
 def shift_se(diff: np.ndarray, noise_se: float | None = None) -> float | None:
@@ -352,8 +408,7 @@ def _jacobian(predict, param, theta, runs0, seeds, noise_se=None, tried=None):
             sel = np.flatnonzero(param.masks[j][rows])
             d = (pert[sel] - runs0[rows[sel]]) / h[k]
             jac[rows[sel], j] = d.mean(axis=1)
-            if d.shape[1] > 1:
-                jse[rows[sel], j] = d.std(axis=1, ddof=1) / math.sqrt(d.shape[1])
+            jse[rows[sel], j] = seed_se(d)
     return jac, jse, count
 
 
@@ -374,6 +429,7 @@ def _best_fd_point(points, runs, chi2, chi2_of):
         trial = runs.copy()
         trial[rows] = part
         c, sg = chi2_of(trial)
+        chi2 = chi2_of(runs)[0]
         if c < chi2 - 1e-9 and (best is None or c < best[2]):
             best = (t.copy(), trial, c, sg)
     return best
@@ -407,6 +463,7 @@ def _coordinate_step(predict, param, theta, runs, js, g, seeds, chi2, chi2_of):
             trial = runs.copy()
             trial[rows] = part
             chi2_t, sig_t = chi2_of(trial)
+            chi2 = chi2_of(runs)[0]
             if chi2_t < chi2 - 1e-9:
                 return (t, trial, chi2_t, sig_t), done
     return None, done
@@ -442,7 +499,8 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
     Notes
     -----
     Weights are ``1/sigma_i^2`` with ``sigma_i^2 = s_i^2 + s_model^2/S`` (measurement sd
-    ``s_i``, pooled seed sd ``s_model``, ``S`` seeds). The step is Levenberg-Marquardt's,
+    ``s_i``, seed sd ``s_model`` pooled over every distinct configuration the fit runs,
+    :class:`SeedPool`; ``S`` seeds). The step is Levenberg-Marquardt's,
     ``(J^T W^2 J + lambda diag(J^T W^2 J)) dtheta = J^T W^2 r`` (Marquardt 1963,
     doi:10.1137/0111030), clipped to the bounds; when chi-square rises ``lambda`` becomes
     ``max(10 lambda, 1)`` (at most ``LM_TRIES`` tries a step). A trial point where the
@@ -469,8 +527,13 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
     n_runs = runs.size
     warnings: list[str] = []
 
+    # the seed variance pooled over every run of the fit; chi-squares are compared at the
+    # pool's current value (each comparison re-reads the current point's)
+    pool = SeedPool()
+
     def chi2_of(r):
-        spread, mse = _model_se(r, model_sd_deg)
+        pool.add(r)
+        spread, mse = _model_se(r, model_sd_deg, pool)
         sig = np.sqrt(s_meas**2 + mse**2)
         res = y - r.mean(axis=1)
         return float(np.sum((res / sig) ** 2)), sig
@@ -487,9 +550,12 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
         it += 1
         fd_points: list = []
         jac, jse, cnt = _jacobian(predict, param, theta, runs, seeds,
-                                  noise_se=float(_model_se(runs, model_sd_deg)[1][0]),
+                                  noise_se=float(_model_se(runs, model_sd_deg, pool)[1][0]),
                                   tried=fd_points)
         n_runs += cnt
+        for _t, _rows, part in fd_points:
+            pool.add(part)
+        chi2, sig = chi2_of(runs)
         jw = jac / sig[:, None]
         rw = (y - runs.mean(axis=1)) / sig
         if np.linalg.matrix_rank(jw) < p:
@@ -521,6 +587,7 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
                 continue
             n_runs += runs_new.size
             chi2_new, sig_new = chi2_of(runs_new)
+            chi2, sig = chi2_of(runs)
             if chi2_new <= chi2 + 1e-9:
                 accepted = True
                 lam = max(lam / 10.0, 1e-6)
@@ -581,6 +648,8 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
                 if runs_ls is not None:
                     n_runs += runs_ls.size
                     chi2_ls, sig_ls = chi2_of(runs_ls)
+                    chi2_new, sig_new = chi2_of(runs_new)
+                    chi2, sig = chi2_of(runs)
                     if chi2_ls < chi2_new:
                         t_new, runs_new, chi2_new, sig_new = t_ls, runs_ls, chi2_ls, sig_ls
         small = np.all(np.abs(t_new - theta) <= tol * param.step)
@@ -594,8 +663,9 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
             break
     if p and not converged and not stopped_early:
         warnings.append(f"Gauss-Newton stopped after {max_iter} steps before converging")
-    spread, mse = _model_se(runs, model_sd_deg)
+    spread, mse = _model_se(runs, model_sd_deg, pool)
     sig = np.sqrt(s_meas**2 + mse**2)
+    chi2 = float(np.sum(((y - runs.mean(axis=1)) / sig) ** 2))
     dof = n - p
     if p:
         jw = jac / sig[:, None]

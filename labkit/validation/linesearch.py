@@ -52,7 +52,7 @@ from labkit.validation.diagnose import (
     Signature,
     off_values,
 )
-from labkit.validation.fit import Calibration, Predictor, evaluate, run_predictor
+from labkit.validation.fit import Calibration, Predictor, evaluate, run_predictor, seed_se
 from labkit.validation.measurements import MeasurementTable
 from labkit.validation.modelfile import ModelFile
 
@@ -228,8 +228,7 @@ def refine_signatures(predict: Predictor, model: ModelFile, table: MeasurementTa
             chord = d / (s_b - offs[m])[:, None]
             new_mat[m, k] = chord.mean(axis=1)
             searched[k] = float(s_b)
-            new_se[m, k] = (chord.std(axis=1, ddof=1) / math.sqrt(chord.shape[1])
-                            if chord.shape[1] > 1 else 0.0)
+            new_se[m, k] = seed_se(chord)
             lv = sig.levels[k]
             moved.append(f"{'' if lv is None else f'{lv}: '}first order "
                          f"{float(cr.strength[k]):.4g}, searched {s_b:.4g}")

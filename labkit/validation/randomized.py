@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from labkit.validation.fit import seed_se
 from labkit.validation.hidden import HiddenCase, _rel_ok, run_hidden
 from labkit.validation.modelfile import ModelFile
 from labkit.validation.workflow import MAX_ITER
@@ -150,8 +151,7 @@ def _effect_size(predict, case: HiddenCase, design: pd.DataFrame, world: World,
     a = np.asarray(predict(Parameterization.build(on, table).base, list(seeds)), float)
     b = np.asarray(predict(Parameterization.build(off, table).base, list(seeds)), float)
     d = a.mean(axis=1) - b.mean(axis=1)
-    se = a.std(axis=1, ddof=1) / math.sqrt(a.shape[1]) if a.shape[1] > 1 else \
-        np.zeros(a.shape[0])
+    se = seed_se(a)
     return (float(np.sqrt(np.mean(d**2))), float(np.sqrt(np.mean((d - d.mean()) ** 2))),
             a.mean(axis=1), se)
 

@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from labkit.validation.fit import Parameterization, calibrate
+from labkit.validation.fit import Parameterization, calibrate, seed_se
 from labkit.validation.measurements import MeasurementTable
 from labkit.validation.modelfile import ModelFile
 
@@ -322,3 +322,11 @@ def test_a_fit_whose_every_trial_fails_moves_to_a_better_point_it_already_ran():
     assert cal.chi2 < 1.0
     assert any("moved to the finite-difference point friction=0.6" in w
                for w in cal.warnings)
+
+
+def test_seed_se_is_each_rows_seed_sd_over_root_seeds():
+    # row 0: 30, 31, 32 -> sd 1 (ddof 1), se 1 / sqrt 3; row 1: no scatter
+    se = seed_se(np.array([[30.0, 31.0, 32.0], [25.0, 25.0, 25.0]]))
+    assert se == pytest.approx([1 / math.sqrt(3), 0.0])
+    # one seed: no spread to measure, zeros rather than NaN
+    assert seed_se(np.array([[30.0], [31.0]])) == pytest.approx([0.0, 0.0])

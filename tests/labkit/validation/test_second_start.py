@@ -64,13 +64,16 @@ def refit(cohesion: float, restart: bool):
 
 def test_the_warm_refit_stalls_where_friction_stood_in_for_cohesion():
     # truth friction 0.5, cohesion 2.5: rows 30.2-32.2 deg higher by 1.9-15 deg. Friction
-    # alone reaches 37.6 deg at most, so the base fit ends on the plateau (1.16)
+    # alone reaches 37.6 deg at most, so the base fit ends on the plateau (1.20). From
+    # there the warm re-fit creeps (chi2 1770 -> 191 in its 6 steps, cohesion 0.90) and
+    # says it stopped before converging
     base, after = refit(2.5, restart=False)
     assert base.calibration.params["friction"] > 1.0
     c = after.calibration
     assert not c.converged
     assert c.params["cohesion"] < 0.5 * 2.5
-    assert any("no trial step lowered it" in w for w in c.warnings)
+    assert any("no trial step lowered it" in w or "before converging" in w
+               for w in c.warnings)
 
 
 def test_a_second_start_from_the_model_files_values_reaches_the_truth():
