@@ -87,6 +87,13 @@ def main(argv=None) -> int:
     ap.add_argument("--after-iter", type=int, default=MAX_ITER,
                     help=f"Gauss-Newton steps of the re-fit with the effect (default "
                          f"{MAX_ITER}, labkit validate's --max-iter)")
+    ap.add_argument("--toy-noise", choices=["frozen", "chaotic"], default="frozen",
+                    help="toy seed scatter: drawn per seed and condition, the same at every "
+                         "parameter value (frozen), or drawn afresh whenever a parameter "
+                         "moves, as the DEM's pours do (chaotic)")
+    ap.add_argument("--toy-scatter", type=float, default=None,
+                    help="toy seed scatter sd of one run, deg (default the toy's 0.3; the "
+                         "drum's is about 0.8)")
     ap.add_argument("--only", default=None,
                     help="run just these case numbers (comma list, 1-based); the others are "
                          "drawn and skipped, so a case replays with its design, truth and "
@@ -97,9 +104,11 @@ def main(argv=None) -> int:
     if args.world == "toy":
         sys.path.insert(0, str(ROOT / "tests" / "labkit" / "validation"))
         from toy_world import toy_world
-        from validation_toy import toy_predict
+        from validation_toy import SCATTER_DEG, toy_predictor
 
-        world, predict = toy_world(), toy_predict
+        world = toy_world()
+        predict = toy_predictor(args.toy_noise == "chaotic",
+                                SCATTER_DEG if args.toy_scatter is None else args.toy_scatter)
     else:
         from labkit.validation.engine import DemPredictor
 
@@ -121,7 +130,8 @@ def main(argv=None) -> int:
                          [int(x) for x in args.only.split(",")])
     wall = time.perf_counter() - t0
     summ = summarize(res, noise_deg=args.noise)
-    summ.update(world=args.world, seed=args.seed, wall_s=wall,
+    summ.update(world=args.world, seed=args.seed, wall_s=wall, toy_noise=args.toy_noise,
+                toy_scatter=args.toy_scatter,
                 command="python benchmarks/diagnose_randomized.py "
                         + " ".join(sys.argv[1:] if argv is None else argv))
     if hasattr(predict, "stats"):

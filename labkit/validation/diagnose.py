@@ -69,7 +69,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
-from scipy import stats
+from scipy import linalg, stats
 
 from labkit.errors import InputError
 from labkit.validation.fit import (
@@ -320,12 +320,20 @@ def _orth(m: np.ndarray, tol: float = 1e-10) -> np.ndarray:
     return u[:, s > tol * s[0]]
 
 
-def covariate_association(residual: np.ndarray, covariates: pd.DataFrame) -> list[dict]:
+def covariate_association(residual: np.ndarray, covariates: pd.DataFrame,
+                          cov: np.ndarray | None = None) -> list[dict]:
     """How strongly the residual follows each condition column, strongest first.
 
-    Numeric columns with more than two values: Pearson correlation (p-value of the
-    t test); labels or two-valued columns: one-way ANOVA (F test), with the correlation
-    ratio eta as the strength. Constant columns are skipped.
+    Numeric columns with more than two values: a straight line in the column (strength
+    Pearson's correlation); labels or two-valued columns: one mean per level (strength the
+    correlation ratio eta). Constant columns are skipped. The p-value is the F test of
+    the column's model against a constant, by generalised least squares on ``cov`` (the
+    residuals' covariance, deg^2): with independent rows of equal variance (``cov`` None)
+    it is Pearson's t test and the one-way ANOVA. Rows that share a configuration share
+    the model's seed error (:meth:`labkit.validation.fit.Calibration.residual_cov`); an
+    ordinary test reads that shared error as the column's effect wherever the column is
+    what sets the configuration (13 drum rows on two configurations: p 0.002 on the
+    column that set them, with the model's seed means moving 0.85 deg sd between fits).
 
     >>> r = np.array([-1.0, -0.5, 0.5, 1.0])
     >>> out = covariate_association(r, pd.DataFrame({"h": [1, 2, 3, 4], "c": list("abab")}))
@@ -334,6 +342,13 @@ def covariate_association(residual: np.ndarray, covariates: pd.DataFrame) -> lis
     """
     out = []
     r = np.asarray(residual, float)
+    n = r.size
+    white = None
+    if cov is not None:
+        chol = np.linalg.cholesky(np.asarray(cov, float))
+
+        def white(a):
+            return linalg.solve_triangular(chol, a, lower=True)
     for col in covariates.columns:
         x = covariates[col]
         if x.nunique() < 2:
@@ -343,23 +358,45 @@ def covariate_association(residual: np.ndarray, covariates: pd.DataFrame) -> lis
             xv = x.to_numpy(float)
             if np.std(r) == 0:
                 continue
-            rho, p = stats.pearsonr(xv, r)
-            out.append({"covariate": col, "test": "pearson", "strength": abs(float(rho)),
-                        "signed": float(rho), "p_value": float(p)})
+            rho = float(np.corrcoef(xv, r)[0, 1])
+            design = np.column_stack([np.ones(n), xv])
+            out.append({"covariate": col, "test": "pearson", "strength": abs(rho),
+                        "signed": rho, "p_value": _f_test_p(r, design, white)})
         else:
-            groups = [r[(x.astype(str) == g).to_numpy()] for g in sorted(x.astype(str).unique())]
-            if any(len(g) == 0 for g in groups) or sum(len(g) for g in groups) <= len(groups):
+            labels = x.astype(str).to_numpy()
+            levels = sorted(set(labels))
+            if n <= len(levels):
                 continue
             ss_tot = float(np.sum((r - r.mean()) ** 2))
-            ss_between = float(sum(len(g) * (g.mean() - r.mean()) ** 2 for g in groups))
+            ss_between = float(sum((labels == g).sum() * (r[labels == g].mean() - r.mean()) ** 2
+                                   for g in levels))
             eta = math.sqrt(ss_between / ss_tot) if ss_tot > 0 else 0.0
-            with np.errstate(all="ignore"):
-                f, p = stats.f_oneway(*groups)
-            p = float(p) if np.isfinite(p) else 1.0
+            design = (labels[:, None] == np.array(levels)[None, :]).astype(float)
             out.append({"covariate": col, "test": "anova", "strength": eta,
-                        "signed": eta, "p_value": p})
+                        "signed": eta, "p_value": _f_test_p(r, design, white)})
     out.sort(key=lambda d: (d["p_value"], -d["strength"]))
     return out
+
+
+def _f_test_p(r: np.ndarray, design: np.ndarray, white) -> float:
+    """p-value of the F test of ``r ~ design`` against ``r ~ 1``, both fitted after
+    whitening by ``white`` (None: the rows as they are)."""
+    n, k = design.shape
+    one = np.ones((n, 1))
+    if white is not None:
+        r, design, one = white(r), white(design), white(one)
+
+    def rss(x):
+        beta = np.linalg.lstsq(x, r, rcond=None)[0]
+        return float(np.sum((r - x @ beta) ** 2))
+
+    rss0, rss1 = rss(one), rss(design)
+    if n - k <= 0 or rss0 <= 0:
+        return 1.0
+    if rss1 <= 1e-12 * rss0:
+        return 0.0
+    f = ((rss0 - rss1) / (k - 1)) / (rss1 / (n - k))
+    return float(stats.f.sf(f, k - 1, n - k))
 
 
 def loo_residuals(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -422,7 +459,8 @@ def cross_validated_explained(rw, jw, aw) -> float:
 
 def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
              covariates: pd.DataFrame | None = None, *,
-             separators: dict | None = None) -> Diagnosis:
+             separators: dict | None = None,
+             residual_cov: np.ndarray | None = None) -> Diagnosis:
     """Rank candidate effects by how well their projected signatures explain the residual.
 
     Parameters
@@ -440,6 +478,11 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
     separators : dict, optional
         Effect name -> conditions that set it apart (defaults: :data:`DEFAULT_SEPARATORS`
         plus each signature's ``separate_by``).
+    residual_cov : (n, n) array, optional
+        Covariance of the residuals, deg^2, for the tests against the condition columns
+        (:func:`covariate_association`): rows sharing a configuration share the model's
+        seed error (:meth:`labkit.validation.fit.Calibration.residual_cov`). Default:
+        independent rows of equal variance (the ordinary tests).
 
     Returns
     -------
@@ -594,7 +637,8 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
                 cand = sorted(sa ^ sb) or sorted(sa | sb)
                 confusions.append(Confusion(a=a, b=b, cosine=cos,
                                             separate_by=_prefer_unvaried(cand, covariates)))
-    assoc_base = covariate_association(r, covariates) if covariates is not None else []
+    assoc_base = covariate_association(r, covariates, residual_cov) \
+        if covariates is not None else []
     best = results[0] if results else None
     strong = best is not None and best.identifiability >= IDENTIFIABLE_MIN and \
         best.plausible and best.delta_bic <= DELTA_BIC_STRONG
@@ -648,7 +692,7 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
         if remains:
             # what the named effect leaves is still above the noise: say what it follows,
             # so the next effect is found one step at a time
-            assoc = covariate_association(left_after(best) * sig, covariates) \
+            assoc = covariate_association(left_after(best) * sig, covariates, residual_cov) \
                 if covariates is not None else []
             follows = assoc[0] if assoc else None
             msg += (f"; something else remains (p = {best.p_after:.2g} after it)"
@@ -661,7 +705,8 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
             # columns tested (Bonferroni): on the toy world about one correct "effect"
             # verdict in four left a column at p < 0.05 by chance with ~6 columns tested
             follows, text = _columns_text(
-                covariate_association(left_after(best) * sig, covariates), "what it leaves")
+                covariate_association(left_after(best) * sig, covariates, residual_cov),
+                "what it leaves")
             msg += text
             if follows:
                 msg += (f": it may stand in for something that acts along "
@@ -669,7 +714,8 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
     else:
         verdict, name = "unexplained", None
         after = r_perp if best is None or not strong else left_after(best)
-        assoc = covariate_association(after * sig, covariates) if covariates is not None else []
+        assoc = covariate_association(after * sig, covariates, residual_cov) \
+            if covariates is not None else []
         follows = assoc[0] if assoc else None
         msg = (f"unexplained: the residual is above the noise (chi2 {chi2_0:.1f} on {dof0} "
                f"dof, p = {p0:.2g}) and no candidate explains it")

@@ -29,8 +29,8 @@ from labkit.validation.measurements import MeasurementTable
 from labkit.validation.modelfile import ModelFile
 
 __all__ = ["Predictor", "Parameterization", "Calibration", "calibrate", "evaluate", "run_predictor",
-           "metrics", "seed_se", "SeedPool", "shift_detectable", "shift_se", "DETECT_SE",
-           "MAX_WIDEN"]
+           "metrics", "seed_se", "SeedPool", "config_groups", "shift_detectable", "shift_se",
+           "DETECT_SE", "MAX_WIDEN"]
 
 Predictor = Callable[[list[dict], Sequence[int]], np.ndarray]
 
@@ -190,6 +190,25 @@ class Calibration:
         the angles lie."""
         return float(self.chi2 + np.sum(np.log(self.sigma_total ** 2)))
 
+    def residual_cov(self) -> np.ndarray:
+        """Covariance of the residuals, deg^2: ``sigma_total^2`` on the diagonal and
+        ``model_se_i model_se_j`` between rows that share a configuration, whose seed
+        means are one draw (:func:`config_groups`); zero between the others.
+
+        >>> c = Calibration(labels=(), theta=np.zeros(0), se=np.zeros(0), cov=np.zeros((0, 0)),
+        ...     runs=np.array([[30.0, 31.0], [30.0, 31.0], [29.0, 32.0]]),
+        ...     predicted=np.zeros(3), spread=np.zeros(3), model_se=np.full(3, 0.4),
+        ...     sigma_total=np.full(3, 0.5), residual=np.zeros(3), jacobian=np.zeros((3, 0)),
+        ...     jacobian_se=np.zeros((3, 0)), chi2=0.0, dof=3, iterations=0, n_runs=6,
+        ...     converged=True)
+        >>> c.residual_cov().round(2).tolist()   # rows 1 and 2 share 0.4 * 0.4
+        [[0.25, 0.16, 0.0], [0.16, 0.25, 0.0], [0.0, 0.0, 0.25]]
+        """
+        g = config_groups(self.runs)
+        cov = np.where(g[:, None] == g[None, :], np.outer(self.model_se, self.model_se), 0.0)
+        cov[np.diag_indices_from(cov)] = np.asarray(self.sigma_total, float) ** 2
+        return cov
+
     def at_bound(self) -> np.ndarray:
         """Boolean per calibrated value: on a bound, with the residual pushing it further
         out (chi-square would fall beyond the bound: ``J^T W^2 r`` points outward), so it
@@ -227,6 +246,24 @@ def run_predictor(predict: Predictor, configs: list[dict], seeds) -> np.ndarray:
     if not np.all(np.isfinite(out)):
         raise ComputationError("predictor returned a non-finite angle")
     return out
+
+
+def config_groups(runs: np.ndarray) -> np.ndarray:
+    """Group number per row of ``runs`` (rows x seeds): rows whose runs are identical
+    share one configuration. The model is deterministic for a given configuration and
+    seed, so two rows the model cannot tell apart (differing only in a column it does
+    not read) run the same angles; distinct configurations do not repeat a float angle.
+
+    >>> config_groups(np.array([[30.0, 31.0], [29.0, 32.0], [30.0, 31.0]])).tolist()
+    [0, 1, 0]
+    >>> config_groups(np.array([[np.nan, 31.0], [np.nan, 31.0]])).tolist()
+    [0, 1]
+    """
+    runs = np.asarray(runs, float)
+    first: dict[bytes, int] = {}
+    # a row with a failed run (NaN) is alone: failures say nothing of the configuration
+    return np.array([first.setdefault(row.tobytes() if np.isfinite(row).all() else i,
+                                      len(first)) for i, row in enumerate(runs)], int)
 
 
 class SeedPool:

@@ -133,7 +133,8 @@ def validate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
         stuck = cal.at_bound()
         jac = cal.jacobian[:, ~stuck]
         conditions = table.conditions()
-        diag = diagnose(cal.residual, cal.sigma_total, jac, sigs, conditions)
+        diag = diagnose(cal.residual, cal.sigma_total, jac, sigs, conditions,
+                        residual_cov=cal.residual_cov())
         for _ in range(REFINE_ROUNDS if refine else 0):
             # where a first-order strength is extrapolated far beyond its probe, search it
             # (labkit.validation.linesearch) and diagnose again on the searched chords; a
@@ -143,7 +144,8 @@ def validate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
             if not notes:
                 break
             sigs = sigs2
-            diag = diagnose(cal.residual, cal.sigma_total, jac, sigs, conditions)
+            diag = diagnose(cal.residual, cal.sigma_total, jac, sigs, conditions,
+                            residual_cov=cal.residual_cov())
         diag = _note_bounds(diag, cal, stuck)
     return Validation(table=table, model=model, calibration=cal,
                       metrics=metrics(table.y, cal.predicted), diagnosis=diag,

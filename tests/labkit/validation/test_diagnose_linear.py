@@ -212,6 +212,44 @@ def test_covariate_association_anova_and_constant_columns():
     assert out[0]["strength"] == pytest.approx(1.0)
 
 
+def test_covariate_association_without_a_covariance_is_pearson_and_anova():
+    # the F tests of a line / one mean per level against a constant are the t test of
+    # Pearson's r and the one-way ANOVA when the rows are independent with equal variance
+    rng = np.random.default_rng(3)
+    r = rng.normal(size=N)
+    h = rng.normal(size=N)
+    lab = np.array(list("aabbbccc"))
+    out = {o["covariate"]: o for o in covariate_association(
+        r, pd.DataFrame({"h": h, "m": lab}))}
+    assert out["h"]["p_value"] == pytest.approx(stats.pearsonr(h, r)[1], rel=1e-9)
+    assert out["m"]["p_value"] == pytest.approx(
+        stats.f_oneway(*(r[lab == g] for g in "abc"))[1], rel=1e-9)
+
+
+def test_rows_sharing_a_configuration_share_the_models_seed_error():
+    # two configurations of 4 rows each (the column "d50" sets them); measurement sd
+    # s = 0.5, the model's seed-mean error m = 0.8 deg shared by the rows of a
+    # configuration. Group means differ by d = 1.0 with within-group SS 2 * 0.125 = 0.25.
+    # Generalised least squares with C = s^2 I + m^2 Z Z^T: group means are the plain
+    # means (Z is in the design's column space), the contrast's variance 2 (s^2/4 + m^2)
+    # = 1.405, so F = (1.0^2 / 1.405) / (0.25 / 0.25 / 6) = 4.270 on (1, 6), p = 0.084;
+    # the ordinary ANOVA reads F = (8 * 0.5^2) / (0.25 / 6) = 48.0, p = 0.00045
+    s, m = 0.5, 0.8
+    r = np.array([0.5, 0.5, 0.75, 0.25, -0.5, -0.5, -0.25, -0.75])
+    g = np.repeat([0, 1], 4)
+    cov = s**2 * np.eye(N) + m**2 * (g[:, None] == g[None, :])
+    cols = pd.DataFrame({"d50": np.where(g == 0, "fine", "coarse")})
+    f_gls = (1.0**2 / (2 * (s**2 / 4 + m**2))) / (0.25 / s**2 / 6)
+    assert f_gls == pytest.approx(4.270, abs=1e-3)
+    gls = covariate_association(r, cols, cov)[0]
+    assert gls["p_value"] == pytest.approx(stats.f.sf(f_gls, 1, 6), rel=1e-9)
+    assert gls["p_value"] == pytest.approx(0.084, abs=1e-3)
+    plain = covariate_association(r, cols)[0]
+    assert plain["p_value"] == pytest.approx(stats.f.sf(48.0, 1, 6), rel=1e-9)
+    assert plain["p_value"] < 0.001
+    assert gls["strength"] == plain["strength"]
+
+
 def test_a_per_level_candidate_that_only_fits_noise_is_not_named():
     # residual: noise of sd 2 deg against a stated 0.5 (rng seed 4); a candidate with one
     # strength per pair of rows fits 66 % of it with delta-BIC -63.8 (strong, and >= the

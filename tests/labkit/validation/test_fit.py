@@ -330,3 +330,46 @@ def test_seed_se_is_each_rows_seed_sd_over_root_seeds():
     assert se == pytest.approx([1 / math.sqrt(3), 0.0])
     # one seed: no spread to measure, zeros rather than NaN
     assert seed_se(np.array([[30.0], [31.0]])) == pytest.approx([0.0, 0.0])
+
+
+def test_seed_pool_counts_each_distinct_row_once():
+    from labkit.validation.fit import SeedPool
+
+    pool = SeedPool()
+    pool.add(np.array([[30.0, 31.0], [30.0, 31.0], [29.0, 32.0]]))
+    # distinct rows (30, 31) and (29, 32): SS 0.5 + 4.5 = 5.0 on 1 + 1 dof
+    assert (pool.ss, pool.dof) == (pytest.approx(5.0), 2)
+    assert pool.sd == pytest.approx(math.sqrt(2.5))
+    pool.add(np.array([[29.0, 32.0], [28.0, 28.0]]))     # one row seen, one new (SS 0)
+    assert pool.sd == pytest.approx(math.sqrt(5.0 / 3))
+    assert SeedPool().sd is None
+
+
+def test_weights_pool_the_seed_scatter_of_every_run_the_fit_made():
+    # a chaotic model: its two seeds scatter afresh (sd 1 deg) at every friction, so the
+    # final point's own spread is one noisy draw; the rows' model se must be the scatter
+    # pooled over every distinct row the predictor returned during the fit, over sqrt(2)
+    from labkit.validation.fit import SeedPool
+
+    made = []
+
+    def chaotic(configs, seeds):
+        out = []
+        for c in configs:
+            rng = np.random.default_rng(abs(hash(round(c["friction"], 12))) % 2**32)
+            base = 20 + 10 * c["friction"] + 3 * c.get("drop_height_mm", 0) / 100
+            out.append([base + rng.standard_normal() for _ in seeds])
+        out = np.array(out)
+        made.append(out)
+        return out
+
+    m = ModelFile.from_dict({**MODEL, "seeds": [0, 1]})
+    cal = calibrate(chaotic, m, table(0.74))
+    pool = SeedPool()
+    for runs in made:
+        pool.add(runs)
+    assert pool.dof > 2                       # more than the final point's 6 rows / 3 configs
+    assert cal.model_se == pytest.approx(np.full(6, pool.sd / math.sqrt(2)), rel=1e-9)
+    final = SeedPool()
+    final.add(cal.runs)
+    assert final.dof == 3                     # drop heights 100/200/300: three configurations
