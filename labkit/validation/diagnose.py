@@ -744,10 +744,12 @@ def diagnose(residual, sigma, jacobian, signatures: Sequence[Signature],
             msg += "; " + _follows_text(follows, "it still follows")
             suggested = _acting_along(results, follows, covariates)
             for c in suggested:
+                why = (f"its straight-line signature explains "
+                       f"{100 * max(c.explained, 0.0):.0f} %" if c.plausible else
+                       "its straight-line strengths fall outside the physical range")
                 msg += (f"; {c.name} acts per {follows['covariate']}, which the residual "
-                        f"follows, though its straight-line signature explains "
-                        f"{100 * max(c.explained, 0.0):.0f} % (a response far from linear "
-                        f"there): add it and re-fit to see whether it does")
+                        f"follows, though {why} (a response far from linear there): add it "
+                        f"and re-fit to see whether it does")
     return Diagnosis(verdict=verdict, best=name, ranking=tuple(results),
                      confusions=tuple(confusions), chi2=chi2_0, dof=dof0, p_value=p0,
                      follows=follows, message=msg, association=tuple(assoc_base),
@@ -793,14 +795,19 @@ def _acting_along(results, follows, covariates) -> list:
     Why: a per-plate friction that makes a bed slip moves its rows' angles far from
     linearly, so its probe's straight line can explain little of what it would explain
     re-fitted (seed 9 R5 of the randomized drum benchmark: a slippery plate, 18 sd; the
-    linear fit explained 16 %, the residual followed base_material at p = 1e-10)."""
+    linear fit explained 16 %, the residual followed base_material at p = 1e-10). Such a
+    candidate is suggested even where its straight-line strengths leave the physical range:
+    that extrapolation is what fails there (seed 14 R8: a rubber plate at 0.149 under grain
+    friction calibrated onto its bound 1.5; the linear plate frictions read 1.49 / 0.157 /
+    1.86, steel beyond 1.5, while the re-fit with the effect found the rubber plate at 0.150
+    and the residual followed base_material at p = 1e-8)."""
     if not follows or follows["p_value"] >= P_FOLLOWS or covariates is None:
         return []
     col = follows["covariate"]
     if col not in covariates.columns:
         return []
     labels = {str(v) for v in covariates[col].unique()}
-    return [c for c in results if c.plausible and c.levels != (None,)
+    return [c for c in results if c.levels != (None,)
             and {str(lv) for lv in c.levels} == labels]
 
 

@@ -407,6 +407,27 @@ def test_unexplained_names_a_per_level_candidate_acting_along_the_column_it_foll
     assert d.verdict == "unexplained" and d.suggested == ()
 
 
+def test_a_per_level_candidate_is_suggested_where_its_straight_line_leaves_the_range():
+    # plates a / b with friction-like bounds [0, 1.5] and "off" 0.5, each plate's column
+    # moving its own rows by 1 deg per unit: the straight line fits the +1 / -1 residual
+    # exactly at plate a 0.5 + 1 = 1.5 and plate b 0.5 - 1 = -0.5, below 0, so the
+    # candidate is implausible (not the missing effect), yet the residual follows the
+    # plates and trying it is what can tell (seed 14 R8 of the randomized drum benchmark:
+    # a rubber plate at 0.149, its linear strength -2.1)
+    lab = np.array(list("abababab"))
+    m = np.stack([lab == "a", lab == "b"], axis=1).astype(float)
+    plates = Signature("plates", "p.plates", 0.5, 1.0, ("a", "b"), m, np.zeros_like(m),
+                       lower=0.0, upper=1.5)
+    r = np.where(lab == "a", 1.0, -1.0)
+    d = diagnose(r, np.full(N, 0.5), ONE[:, None], [plates],
+                 pd.DataFrame({"base_material": lab}))
+    top = d.ranking[0]
+    assert top.strength.tolist() == pytest.approx([1.5, -0.5])
+    assert not top.plausible
+    assert d.verdict == "unexplained" and d.suggested == ("plates",)
+    assert "its straight-line strengths fall outside the physical range" in d.message
+
+
 #: a small alternating wobble (sum 0, sum of squares 0.18)
 WOBBLE = 0.15 * np.array([1, -1, 1, -1, 1, -1, 1, -1])
 
