@@ -16,7 +16,16 @@ from labkit.validation.diagnose import (
     measure_signatures,
 )
 from labkit.validation.engine import DemPredictor, dem_predictor
-from labkit.validation.fit import Calibration, Parameterization, Predictor, calibrate, metrics
+from labkit.validation.fit import (
+    Calibration,
+    Parameterization,
+    Predictor,
+    SeedPool,
+    calibrate,
+    config_groups,
+    metrics,
+    seed_se,
+)
 from labkit.validation.history import load_history, record_step
 from labkit.validation.measurements import (
     DEFAULT_REPEATABILITY_DEG,
@@ -31,7 +40,8 @@ from labkit.validation.workflow import EffectLoop, Validation, add_effects, effe
 __all__ = [
     "CandidateResult", "Confusion", "Diagnosis", "Signature", "covariate_association",
     "diagnose", "measure_signatures", "DemPredictor", "dem_predictor", "Calibration",
-    "Parameterization", "Predictor", "calibrate", "metrics", "load_history", "record_step",
+    "Parameterization", "Predictor", "SeedPool", "calibrate", "config_groups", "metrics",
+    "seed_se", "load_history", "record_step",
     "DEFAULT_REPEATABILITY_DEG", "MeasurementTable", "read_measurements", "Candidate",
     "FreeParameter", "ModelFile", "read_model", "write_model", "read_design", "synthesize",
     "TestProposal", "propose_tests", "EffectLoop", "Validation", "add_effects", "effect_loop",
