@@ -345,10 +345,7 @@ def covariate_association(residual: np.ndarray, covariates: pd.DataFrame,
     n = r.size
     white = None
     if cov is not None:
-        chol = np.linalg.cholesky(np.asarray(cov, float))
-
-        def white(a):
-            return linalg.solve_triangular(chol, a, lower=True)
+        white = _whitener(np.asarray(cov, float))
     for col in covariates.columns:
         x = covariates[col]
         if x.nunique() < 2:
@@ -378,13 +375,29 @@ def covariate_association(residual: np.ndarray, covariates: pd.DataFrame,
     return out
 
 
+def _whitener(cov: np.ndarray):
+    """A map ``a -> W a`` with ``W cov W^T = I``: the Cholesky factor's inverse, or, for a
+    covariance only semi-definite (rows of one configuration whose measurement sd is 0
+    share all their error), the projection onto its range scaled by its eigenvalues, so
+    that the rows it returns are as many as the independent draws."""
+    try:
+        chol = np.linalg.cholesky(cov)
+    except np.linalg.LinAlgError:
+        w, v = np.linalg.eigh(0.5 * (cov + cov.T))
+        keep = w > 1e-12 * max(float(w.max()), 1e-300)
+        m = (v[:, keep] / np.sqrt(w[keep])).T
+        return lambda a: m @ a
+    return lambda a: linalg.solve_triangular(chol, a, lower=True)
+
+
 def _f_test_p(r: np.ndarray, design: np.ndarray, white) -> float:
     """p-value of the F test of ``r ~ design`` against ``r ~ 1``, both fitted after
     whitening by ``white`` (None: the rows as they are)."""
-    n, k = design.shape
-    one = np.ones((n, 1))
+    one = np.ones((design.shape[0], 1))
     if white is not None:
         r, design, one = white(r), white(design), white(one)
+    # after whitening: as many rows as independent draws
+    n, k = design.shape
 
     def rss(x):
         beta = np.linalg.lstsq(x, r, rcond=None)[0]

@@ -226,6 +226,26 @@ def test_covariate_association_without_a_covariance_is_pearson_and_anova():
         stats.f_oneway(*(r[lab == g] for g in "abc"))[1], rel=1e-9)
 
 
+def test_a_covariance_only_semi_definite_still_gives_a_test():
+    # three configurations of two rows each whose measurement sd is 0: each pair shares
+    # all its error (0.5 * 0.5 everywhere in its block), a singular covariance of rank 3.
+    # The test runs on the 3 independent draws, so a column with one level per
+    # configuration has 3 - 3 = 0 dof left: untestable, p = 1 (the ordinary ANOVA, on 6
+    # rows, would fit them exactly and read p = 0)
+    cov = np.kron(np.eye(3), np.full((2, 2), 0.25))
+    r = np.array([1.0, 1.0, -1.0, -1.0, 0.5, 0.5])
+    cols = pd.DataFrame({"config": list("aabbcc"), "h": [1.0, 1, 2, 2, 3, 3]})
+    out = {d["covariate"]: d for d in covariate_association(r, cols, cov)}
+    assert out["config"]["p_value"] == 1.0
+    assert covariate_association(r, cols[["config"]])[0]["p_value"] == 0.0
+    # a line in h (2 parameters) keeps 1 dof: the three draws' means 1, -1, 0.5 against
+    # h 1, 2, 3: slope -0.25, residuals 0.5833, -1.1667, 0.5833 (RSS 2.0417), against
+    # RSS 2.1667 about their mean 0.1667 (F does not depend on the common variance):
+    # F = (2.1667 - 2.0417) / (2.0417 / 1) = 0.0612
+    assert out["h"]["p_value"] == pytest.approx(float(stats.f.sf(0.125 / 2.0417, 1, 1)),
+                                                rel=1e-3)
+
+
 def test_rows_sharing_a_configuration_share_the_models_seed_error():
     # two configurations of 4 rows each (the column "d50" sets them); measurement sd
     # s = 0.5, the model's seed-mean error m = 0.8 deg shared by the rows of a
