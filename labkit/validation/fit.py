@@ -449,8 +449,8 @@ def _jacobian(predict, param, theta, runs0, seeds, noise_se=None, tried=None):
     return jac, jse, count
 
 
-def _best_fd_point(points, runs, chi2, chi2_of):
-    """The finite-difference point of lowest chi-square, when below ``chi2``, as
+def _best_fd_point(points, runs, chi2_of):
+    """The finite-difference point of lowest chi-square, when below that of ``runs``, as
     ``(theta, runs, chi2, sigma)``; else None.
 
     Why: where the angle barely follows a parameter, its finite difference is doubled
@@ -462,17 +462,19 @@ def _best_fd_point(points, runs, chi2, chi2_of):
     point at 0.6 had been run on the way. The truth, 0.63, gives chi2 7.9.
     """
     best = None
+    # every point's runs are in the seed pool already (calibrate adds them as the
+    # Jacobian returns), so one chi-square of the current point serves them all
+    chi2 = chi2_of(runs)[0]
     for t, rows, part in points:
         trial = runs.copy()
         trial[rows] = part
         c, sg = chi2_of(trial)
-        chi2 = chi2_of(runs)[0]
         if c < chi2 - 1e-9 and (best is None or c < best[2]):
             best = (t.copy(), trial, c, sg)
     return best
 
 
-def _coordinate_step(predict, param, theta, runs, js, g, seeds, chi2, chi2_of):
+def _coordinate_step(predict, param, theta, runs, js, g, seeds, chi2_of):
     """One parameter's own Gauss-Newton step, run on the rows it acts on only: the
     parameters in order of the chi-square their step alone is expected to remove (at
     least one unit), each tried at its full and half step; the first that lowers chi-square
@@ -500,8 +502,8 @@ def _coordinate_step(predict, param, theta, runs, js, g, seeds, chi2, chi2_of):
             trial = runs.copy()
             trial[rows] = part
             chi2_t, sig_t = chi2_of(trial)
-            chi2 = chi2_of(runs)[0]
-            if chi2_t < chi2 - 1e-9:
+            # the trial's runs joined the seed pool: the current point is re-read at it
+            if chi2_t < chi2_of(runs)[0] - 1e-9:
                 return (t, trial, chi2_t, sig_t), done
     return None, done
 
@@ -637,11 +639,11 @@ def calibrate(predict: Predictor, model: ModelFile, table: MeasurementTable, *,
             # the joint step failed; one parameter at a time, each on its own rows, may
             # still go down (a per-plate friction on a slipping bed, where the joint step's
             # other components are what the noise rejects)
-            moved, cnt = _coordinate_step(predict, param, theta, runs, js, g, seeds, chi2,
+            moved, cnt = _coordinate_step(predict, param, theta, runs, js, g, seeds,
                                           chi2_of)
             n_runs += cnt
             if moved is None:
-                moved = _best_fd_point(fd_points, runs, chi2, chi2_of)
+                moved = _best_fd_point(fd_points, runs, chi2_of)
                 if moved is not None:
                     where = ", ".join(f"{lb}={v:.4g}"
                                       for lb, v in zip(param.labels, moved[0], strict=True))
