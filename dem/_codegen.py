@@ -27,7 +27,7 @@ from dem.contact_laws import {law} as normal_law
 {prange_line}
 
 
-@njit(cache={cache})
+@njit(cache={cache}, error_model="numpy")
 def _record_peak(status, chunk_peak):
     # the largest overlap seen into status[6], as a loop: an array's .max() compiles
     # numba's generic reduction (about 1 s of a cold start)
@@ -50,18 +50,26 @@ def run_block(nsteps, dt, gx, gy, alpha, max_ov, skin,
     C = fx.shape[0]
     nh = ph.shape[1]
     half_skin = 0.5 * skin
-    e_b = np.empty(n)
-    reach_b = np.empty(n)
+    e_b = np.empty(n, np.float64)
+    reach_b = np.empty(n, np.float64)
     # the largest share of the skin at the last build (from ih2 = 1 / h^2 when this call
     # starts between builds): while walls move, no ball can have moved more than it
     h_top = 0.0
     for i in range(n):
         if ih2[i] > 0.0:
             h_top = max(h_top, 1.0 / math.sqrt(ih2[i]))
-    chunk_max = np.zeros(C)
-    chunk_maxc = np.zeros(C)
-    chunk_bad = np.zeros((C, 4))
-    chunk_peak = np.zeros(C)
+    # np.empty with one dtype spelling everywhere, then loops: each np.zeros or dtype
+    # form is one more numba overload compiled on a cold start
+    chunk_max = np.empty(C, np.float64)
+    chunk_maxc = np.empty(C, np.float64)
+    chunk_bad = np.empty((C, 4), np.float64)
+    chunk_peak = np.empty(C, np.float64)
+    for c in range(C):
+        chunk_max[c] = 0.0
+        chunk_maxc[c] = 0.0
+        chunk_peak[c] = 0.0
+        for s in range(4):
+            chunk_bad[c, s] = 0.0
     rebuilds = 0
     need = force_rebuild
     done = 0

@@ -22,7 +22,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def normal_linear(ov, reff, kcoef, scoef):
     """Linear spring: ``Fn = kn ov`` (eq. 6.6 with a constant secant stiffness).
 
@@ -32,7 +32,7 @@ def normal_linear(ov, reff, kcoef, scoef):
     return kcoef * ov, kcoef, kcoef, scoef
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def normal_hertz(ov, reff, kcoef, scoef):
     """Hertz-Mindlin: ``Fn = 4/3 E* sqrt(R* ov) ov``, ``ks = 8 G* sqrt(R* ov)``.
 
@@ -126,7 +126,7 @@ def tsuji_alpha(e):
     return float(sum(c[k] * e**k for k in range(7)))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sign(v):
     """-1, 0 or 1 (PFC local damping uses sign(v) with sign(0) = 0).
 

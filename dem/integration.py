@@ -16,7 +16,7 @@ from numba import njit
 from dem.contact_laws import sign
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def take_forces(fx, fy, mz, i):
     """Ball ``i``'s force and moment summed over the chunk buffers (chunk 0 first), which
     are left zeroed for the next step."""
@@ -36,7 +36,7 @@ def take_forces(fx, fy, mz, i):
     return fxi, fyi, mzi
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def integrate_free(fx, fy, mz, x, y, vx, vy, w, th, inv_m, inv_I, clump, xref, yref, ih2,
                    gx, gy, alpha, dt, lo, hi):
     """Sum the chunk buffers of the free balls among lo..hi-1 and advance them.
@@ -77,7 +77,7 @@ def integrate_free(fx, fy, mz, x, y, vx, vy, w, th, inv_m, inv_I, clump, xref, y
 TAYLOR_MAX_DTH = 3.0e-3
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rotate(c0, s0, dth):
     """cos and sin of ``theta + dth`` from those of ``theta`` (renormalised to unit length).
 
@@ -99,7 +99,7 @@ def rotate(c0, s0, dth):
     return c * f, s * f
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def integrate_clumps(fx, fy, mz, x, y, vx, vy, w, th, xref, yref, ih2, cx, cy, cvx, cvy, cw,
                      cth, ccs, csn, c_inv_m, c_inv_I, c_start, c_count, c_members, dx0, dy0, gx,
                      gy, alpha, dt, lo, hi):
@@ -183,7 +183,7 @@ def integrate_clumps(fx, fy, mz, x, y, vx, vy, w, th, xref, yref, ih2, cx, cy, c
     return dmaxc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def move_walls(wax, way, wbx, wby, wvx, wvy, wact, wdisp, dt):
     """Translate active walls by their prescribed velocity; returns the largest travel."""
     wmax = 0.0

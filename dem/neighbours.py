@@ -23,12 +23,12 @@ from numba import njit, prange
 # (benchmarks/README.md, cold compile); these loops compile in a fraction of that.
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _median(a):
     """Median of a float array (mean of the two middle values when even): quickselect
     on a copy."""
     n = a.shape[0]
-    w = np.empty(n)
+    w = np.empty(n, np.float64)
     for i in range(n):
         w[i] = a[i]
     hi_v = _select(w, n // 2)
@@ -41,7 +41,7 @@ def _median(a):
     return 0.5 * (lo_v + hi_v)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _select(w, k):
     """Rearrange ``w`` so that ``w[k]`` holds its k-th smallest value, everything before it
     is <= and everything after >= (Hoare's selection, median-of-three pivot)."""
@@ -73,7 +73,7 @@ def _select(w, k):
     return w[k]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _extent(a):
     """(min, max) of a non-empty float array."""
     lo = a[0]
@@ -84,11 +84,13 @@ def _extent(a):
     return lo, hi
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _buckets(key, m, nb):
     """Counting sort of ``key[:m]`` (ints in 0..nb-1): ``start`` (nb + 1; bucket b is
     ``order[start[b]:start[b + 1]]``) and ``order``, the indices in key order, stable."""
-    start = np.zeros(nb + 1, np.int64)
+    start = np.empty(nb + 1, np.int64)
+    for b in range(nb + 1):
+        start[b] = 0
     for k in range(m):
         start[key[k] + 1] += 1
     for b in range(nb):
@@ -114,7 +116,7 @@ SKIN_STEPS = 100.0
 SKIN_CAP = 4.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def ball_skins(vx, vy, r, half_skin, dt, e, reach, ih2):
     """Each ball's share of the skin ``h`` at a list build: ``e = r + h`` (its reach for
     :func:`build_pairs_eff`), ``reach = r + 2 h`` (for :func:`build_wall_pairs_eff`) and
@@ -139,16 +141,16 @@ def ball_skins(vx, vy, r, half_skin, dt, e, reach, ih2):
     return top
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _plus(r, c):
     """``r + c`` for a float array, as a loop (see the note on the helpers above)."""
-    out = np.empty(r.shape[0])
+    out = np.empty(r.shape[0], np.float64)
     for i in range(r.shape[0]):
         out[i] = r[i] + c
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _grow(a, m, cap):
     """A copy of ``a[:m]`` in a new int64 array of length ``cap``."""
     out = np.empty(cap, np.int64)
@@ -157,7 +159,7 @@ def _grow(a, m, cap):
     return out
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _grid(x, y, e, clump):
     """Cells for :func:`build_pairs_eff`: ``(xmin, ymin, cs, ncx, ncy, head, order, xs, ys,
     es, cl)``.
@@ -182,7 +184,9 @@ def _grid(x, y, e, clump):
     # head[c + 1] counts cell c's balls, becomes (prefix sums) the end of its slice of the
     # cell order, and (filled from the last ball) its start: one array, no copies; a pour's
     # grid has 100,000s of cells, mostly empty
-    head = np.zeros(ncell + 2, np.int64)
+    head = np.empty(ncell + 2, np.int64)
+    for c in range(ncell + 2):
+        head[c] = 0
     for i in range(n):
         ix = int((x[i] - xmin) / cs)
         iy = int((y[i] - ymin) / cs)
@@ -201,9 +205,9 @@ def _grid(x, y, e, clump):
         c = cell[i]
         head[c + 1] -= 1
         order[head[c + 1]] = i
-    xs = np.empty(n)
-    ys = np.empty(n)
-    es = np.empty(n)
+    xs = np.empty(n, np.float64)
+    ys = np.empty(n, np.float64)
+    es = np.empty(n, np.float64)
     cl = np.empty(n, np.int64)
     for q in range(n):
         i = order[q]
@@ -214,7 +218,7 @@ def _grid(x, y, e, clump):
     return xmin, ymin, cs, ncx, ncy, head, order, xs, ys, es, cl
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _scan(i0, i1, x, y, e, clump, xmin, ymin, cs, ncx, ncy, head, order, xs, ys, es,
           cl, pa, pb, m, cap):
     """Pairs found from balls ``i0`` to ``i1 - 1``, written to ``pa, pb`` from ``m`` on;
@@ -256,7 +260,7 @@ def _scan(i0, i1, x, y, e, clump, xmin, ymin, cs, ncx, ncy, head, order, xs, ys,
     return m, i
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _scan_growing(i0, i1, x, y, e, clump, G, pa, pb, m):
     """:func:`_scan` over balls ``i0`` to ``i1 - 1``, growing ``pa, pb`` as needed; returns
     ``(pa, pb, m)``."""
@@ -272,7 +276,7 @@ def _scan_growing(i0, i1, x, y, e, clump, G, pa, pb, m):
     return pa, pb, m
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _finish(pa, pb, m, n, old_i, old_j, old_h):
     """The found pairs in key order ``i * n + j`` (whatever order they were found in) with
     the history of the pairs also in the old list: ``(pi, pj, ph)``."""
@@ -293,7 +297,10 @@ def _finish(pa, pb, m, n, old_i, old_j, old_h):
                 pj[b + 1] = pj[b]
                 b -= 1
             pj[b + 1] = v
-    ph = np.zeros((m, nh))
+    ph = np.empty((m, nh), np.float64)
+    for k in range(m):
+        for s_ in range(nh):
+            ph[k, s_] = 0.0
     a = 0
     nold = old_i.shape[0]
     for k in range(m):
@@ -306,14 +313,14 @@ def _finish(pa, pb, m, n, old_i, old_j, old_h):
     return pi, pj, ph
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def build_pairs(x, y, r, clump, skin, old_i, old_j, old_h):
     """Ball-ball Verlet list with history merged from the previous list: the pairs whose
     gap is below ``skin`` (:func:`build_pairs_eff` with every reach ``r + skin / 2``)."""
     return build_pairs_eff(x, y, _plus(r, 0.5 * skin), clump, old_i, old_j, old_h)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def build_pairs_eff(x, y, e, clump, old_i, old_j, old_h):
     """Ball-ball Verlet list with history merged from the previous list: the pairs whose
     centres are closer than ``e_i + e_j``, ``e`` each ball's reach (its radius plus its
@@ -333,11 +340,15 @@ def build_pairs_eff(x, y, e, clump, old_i, old_j, old_h):
     """
     n = x.shape[0]
     if n < 2:
-        return np.empty(0, np.int64), np.empty(0, np.int64), np.zeros((0, old_h.shape[1]))
+        ni = np.empty(0, np.int64)
+        nj = np.empty(0, np.int64)
+        return ni, nj, np.empty((0, old_h.shape[1]), np.float64)
     G = _grid(x, y, e, clump)
     cap = 8 * n + 64
+    # np.int64(0), not 0: a literal count makes numba compile _grow and _buckets twice,
+    # once for Literal[int](0) while the loop's types are still propagating
     pa, pb, m = _scan_growing(0, n, x, y, e, clump, G, np.empty(cap, np.int64),
-                              np.empty(cap, np.int64), 0)
+                              np.empty(cap, np.int64), np.int64(0))
     return _finish(pa, pb, m, n, old_i, old_j, old_h)
 
 
@@ -346,7 +357,7 @@ def build_pairs_eff(x, y, e, clump, old_i, old_j, old_h):
 SCAN_BLOCK = 256
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, error_model="numpy", parallel=True)
 def _scan_blocks(C, per, x, y, e, clump, xmin, ymin, cs, ncx, ncy, head, order, xs,
                  ys, es, cl, pa, pb):
     """The candidate scan of :func:`build_pairs_parallel_eff` on ``C`` threads: thread c scans
@@ -358,7 +369,9 @@ def _scan_blocks(C, per, x, y, e, clump, xmin, ymin, cs, ncx, ncy, head, order, 
     """
     n = x.shape[0]
     nblk = (n + SCAN_BLOCK - 1) // SCAN_BLOCK
-    end = np.zeros(C, np.int64)
+    end = np.empty(C, np.int64)
+    for c in range(C):
+        end[c] = 0
     for c in prange(C):
         m = c * per
         cap = m + per
@@ -374,7 +387,7 @@ def _scan_blocks(C, per, x, y, e, clump, xmin, ymin, cs, ncx, ncy, head, order, 
     return end
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def build_pairs_parallel(x, y, r, clump, skin, old_i, old_j, old_h, C):
     """:func:`build_pairs` with the candidate scan on ``C`` threads
     (:func:`build_pairs_parallel_eff` with every reach ``r + skin / 2``)."""
@@ -382,7 +395,7 @@ def build_pairs_parallel(x, y, r, clump, skin, old_i, old_j, old_h, C):
                                     C)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def build_pairs_parallel_eff(x, y, e, clump, old_i, old_j, old_h, C):
     """:func:`build_pairs_eff` with the candidate scan (two thirds of a build: 1.07 of 1.6 ms
     in the paper pour, benchmarks/README.md) split over ``C`` threads.
@@ -394,7 +407,9 @@ def build_pairs_parallel_eff(x, y, e, clump, old_i, old_j, old_h, C):
     """
     n = x.shape[0]
     if n < 2:
-        return np.empty(0, np.int64), np.empty(0, np.int64), np.zeros((0, old_h.shape[1]))
+        ni = np.empty(0, np.int64)
+        nj = np.empty(0, np.int64)
+        return ni, nj, np.empty((0, old_h.shape[1]), np.float64)
     xmin, ymin, cs, ncx, ncy, head, order, xs, ys, es, cl = _grid(x, y, e, clump)
     nblk = (n + SCAN_BLOCK - 1) // SCAN_BLOCK
     per = 8 * ((n + C - 1) // C) + 64 * (nblk // C + 1)
@@ -424,7 +439,7 @@ def build_pairs_parallel_eff(x, y, e, clump, old_i, old_j, old_h, C):
 TOUCHING_WEIGHT = 5.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pair_chunks(ph, C, out):
     """Split the pair list into ``C`` chunks of about equal force-loop cost, in ``out``
     (C + 1 boundaries).
@@ -454,7 +469,7 @@ def pair_chunks(ph, C, out):
             c += 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def segment_point(px, py, ax, ay, bx, by):
     """Parameter t of the projection of p on segment a-b (unclamped) and |b-a|^2."""
     ex = bx - ax
@@ -465,7 +480,7 @@ def segment_point(px, py, ax, ay, bx, by):
     return ((px - ax) * ex + (py - ay) * ey) / l2, l2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def build_wall_pairs(x, y, r, wax, way, wbx, wby, wact, skin, old_i, old_w, old_h):
     """Ball-wall Verlet list with history merged from the previous list: the pairs whose
     distance is below ``r + skin`` (:func:`build_wall_pairs_eff`)."""
@@ -473,7 +488,7 @@ def build_wall_pairs(x, y, r, wax, way, wbx, wby, wact, skin, old_i, old_w, old_
                                 old_h)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def build_wall_pairs_eff(x, y, reach, wax, way, wbx, wby, wact, old_i, old_w, old_h):
     """Ball-wall Verlet list with history merged from the previous list: the pairs whose
     ball centre lies within ``reach`` (radius plus twice the ball's skin share) of the
@@ -489,7 +504,7 @@ def build_wall_pairs_eff(x, y, reach, wax, way, wbx, wby, wact, old_i, old_w, ol
     nw = wax.shape[0]
     nh = old_h.shape[1]
     keys = np.empty(2 * n + 16, np.int64)
-    m = 0
+    m = np.int64(0)  # not a literal 0 (see build_pairs_eff)
     if n > 0 and nw > 0:
         # balls binned by x (a counting sort into bins of about the search margin): each
         # wall scans the bins its grown x-range overlaps; the distance test decides
@@ -544,7 +559,10 @@ def build_wall_pairs_eff(x, y, reach, wax, way, wbx, wby, wact, old_i, old_w, ol
         q = keys[by_ball[k]]
         qi[k] = q // nw
         qw[k] = q % nw
-    qh = np.zeros((m, nh))
+    qh = np.empty((m, nh), np.float64)
+    for k in range(m):
+        for s_ in range(nh):
+            qh[k, s_] = 0.0
     a = 0
     nold = old_i.shape[0]
     for k in range(m):

@@ -17,7 +17,7 @@ from numba import njit
 from dem.effects import Effect, register_effect
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def air_drag_body(p, i, x, y, vx, vy, w, r, m, I, dt):
     speed = math.sqrt(vx * vx + vy * vy)
     c = 0.5 * p[0] * p[1] * math.pi * r * r * speed + p[2]

@@ -21,7 +21,7 @@ from numba import njit
 from dem.effects import Effect, register_effect
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cohesion_contact(p, h, k, hb, ov, nx, ny, vn, vt, wi, wj, ri, rj, reff, meff,
                      m_i, I_i, m_j, I_j, kn, fn, fs, mu, dt, is_wall):
     if is_wall == 1 and p[2] == 0.0:
